@@ -10,6 +10,7 @@ import sys
 #: Modules that contribute subcommands, in the order ``--help`` lists them.
 SUBCOMMAND_MODULES = (
     "server.figures",
+    "server.serve",
     "server.backends.mboard_emulator",
 )
 

@@ -1,0 +1,48 @@
+"""Shared dependencies of the routers: the session, the token check, running a command."""
+
+from __future__ import annotations
+
+import asyncio
+import secrets
+from typing import Callable
+
+from fastapi import Depends, HTTPException, Request
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+
+from server.session import CommandError, RobotSession
+
+#: How long a request waits for the loop thread to apply its command.
+COMMAND_TIMEOUT_S = 5.0
+
+_bearer = HTTPBearer(auto_error=False, description="The server's --token, when it has one.")
+
+
+def get_session(request: Request) -> RobotSession:
+    return request.app.state.session
+
+
+def token_ok(expected: str | None, given: str | None) -> bool:
+    """True when no token is configured or ``given`` matches it (constant time)."""
+    if expected is None:
+        return True
+    return given is not None and secrets.compare_digest(given.encode(), expected.encode())
+
+
+def require_token(request: Request, credentials: HTTPAuthorizationCredentials | None = Depends(_bearer)) -> None:
+    """Every mutation needs ``Authorization: Bearer <token>`` when the server has a token."""
+    expected = request.app.state.settings.token
+    if not token_ok(expected, credentials.credentials if credentials else None):
+        raise HTTPException(401, "this server needs its token: Authorization: Bearer <token>",
+                            headers={"WWW-Authenticate": "Bearer"})
+
+
+async def run_command(session: RobotSession, command: Callable[[], str]) -> str:
+    """Queue a command for the loop thread and wait for its outcome; refusals become 4xx."""
+    future = session.submit(command)
+    try:
+        return await asyncio.wait_for(asyncio.wrap_future(future), COMMAND_TIMEOUT_S)
+    except CommandError as e:
+        raise HTTPException(e.status, e.detail) from None
+    except asyncio.TimeoutError:
+        future.cancel()
+        raise HTTPException(503, "the control loop did not answer in time") from None

@@ -1,0 +1,16 @@
+"""``PUT /api/drive``: walking direction through the VRN side inputs (amosii.md §3)."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Depends
+
+from server.api.deps import get_session, require_token, run_command
+from server.schemas import Ack, DrivePut
+from server.session import RobotSession
+
+router = APIRouter(prefix="/api", tags=["drive"])
+
+
+@router.put("/drive", response_model=Ack, dependencies=[Depends(require_token)])
+async def put_drive(body: DrivePut, session: RobotSession = Depends(get_session)) -> Ack:
+    return Ack(detail=await run_command(session, session.cmd_set_drive(body.direction)))

@@ -1,0 +1,163 @@
+"""``/api/experiments``: the paper's experiments as background jobs (issue 4).
+
+A job runs ``server.experiments.run_experiment`` in its own process (which fans out to
+worker processes itself), so it never shares the live loop's interpreter; its status,
+progress and results are committed to SQLite as they arrive.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import os
+import queue
+import signal
+import threading
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+from fastapi import APIRouter, Depends, HTTPException, Request
+from fastapi.responses import FileResponse
+
+from server.api.deps import require_token
+from server.schemas import ExperimentCreate, ExperimentCreated, ExperimentInfo, JobStatus
+from server.storage import Storage
+
+log = logging.getLogger(__name__)
+router = APIRouter(prefix="/api/experiments", tags=["experiments"])
+
+
+def _job_main(name: str, trials: int, seed: int, settings: dict, out_dir: str, workers: int | None,
+              messages: multiprocessing.Queue) -> None:
+    """Entry point of a job process."""
+    os.setpgrp()  # its own process group, so stopping the server also stops its workers
+    try:
+        from server.experiments import run_experiment
+
+        result = run_experiment(name, trials=trials, seed=seed, settings=settings or None, out_dir=Path(out_dir),
+                                workers=workers, progress=lambda done, total: messages.put(("progress", done / max(total, 1))))
+        messages.put(("done", result.to_dict()))
+    except BaseException:  # noqa: BLE001 - report every failure to the server
+        messages.put(("failed", traceback.format_exc(limit=5)))
+
+
+class ExperimentRunner:
+    """Runs queued jobs one at a time (2 cores: one job beside the live loop is enough)."""
+
+    def __init__(self, storage: Storage, workers: int | None):
+        self.storage = storage
+        self.workers = workers
+        self._jobs: queue.SimpleQueue[str | None] = queue.SimpleQueue()
+        self._process: multiprocessing.Process | None = None
+        self._stopping = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="experiments", daemon=True)
+        self._thread.start()
+
+    def out_dir(self, job_id: str) -> Path:
+        return self.storage.data_dir / "experiments" / job_id
+
+    def submit(self, body: ExperimentCreate) -> str:
+        job_id = self.storage.create_experiment(body.name.value, body.trials, body.seed, body.all_settings())
+        self._jobs.put(job_id)
+        return job_id
+
+    def close(self) -> None:
+        self._stopping.set()
+        self._jobs.put(None)
+        process = self._process
+        if process is not None and process.is_alive():
+            try:
+                os.killpg(process.pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
+            process.join(5.0)
+        self._thread.join(10.0)
+
+    def _run(self) -> None:
+        while (job_id := self._jobs.get()) is not None:
+            try:
+                self._run_job(job_id)
+            except Exception as e:  # noqa: BLE001 - one broken job must not stop the queue
+                log.exception("experiment %s failed", job_id)
+                self.storage.update_experiment(job_id, status=JobStatus.FAILED, error=str(e), finished=time.time())
+
+    def _run_job(self, job_id: str) -> None:
+        job = self.storage.experiment(job_id)
+        out_dir = self.out_dir(job_id)
+        out_dir.mkdir(parents=True, exist_ok=True)
+        context = multiprocessing.get_context("spawn")
+        messages = context.Queue()
+        self._process = process = context.Process(
+            target=_job_main, name=f"experiment-{job_id}",
+            args=(job["name"], job["trials"], job["seed"], job["settings"], str(out_dir), self.workers, messages),
+        )
+        self.storage.update_experiment(job_id, status=JobStatus.RUNNING)
+        process.start()
+        outcome: tuple[str, Any] | None = None
+        while outcome is None:
+            try:
+                kind, value = messages.get(timeout=0.5)
+            except queue.Empty:
+                if not process.is_alive():
+                    break
+                continue
+            if kind == "progress":
+                self.storage.update_experiment(job_id, progress=min(1.0, float(value)))
+            else:
+                outcome = (kind, value)
+        process.join(5.0)
+        self._process = None
+        if outcome is None:
+            status = JobStatus.INTERRUPTED if self._stopping.is_set() else JobStatus.FAILED
+            self.storage.update_experiment(job_id, status=status, finished=time.time(),
+                                           error=f"the job process ended with exit code {process.exitcode}")
+        elif outcome[0] == "failed":
+            self.storage.update_experiment(job_id, status=JobStatus.FAILED, error=outcome[1], finished=time.time())
+        else:
+            result = dict(outcome[1])
+            figures = [Path(p).name for p in result.pop("figures", [])]
+            self.storage.update_experiment(job_id, status=JobStatus.DONE, progress=1.0, result=result,
+                                           figures=figures, finished=time.time())
+
+
+def _info(job: dict[str, Any]) -> ExperimentInfo:
+    urls = [f"/api/experiments/{job['id']}/figures/{name}" for name in job["figures"]]
+    return ExperimentInfo(**{**job, "figures": urls})
+
+
+def _runner(request: Request) -> ExperimentRunner:
+    return request.app.state.experiments
+
+
+@router.post("", status_code=202, response_model=ExperimentCreated, dependencies=[Depends(require_token)])
+def create(body: ExperimentCreate, runner: ExperimentRunner = Depends(_runner)) -> ExperimentCreated:
+    """Queue a headless experiment (fig10, fig12, fig13, gaits or custom); returns its id at once."""
+    job_id = runner.submit(body)
+    return ExperimentCreated(id=job_id, url=f"/api/experiments/{job_id}")
+
+
+@router.get("", response_model=list[ExperimentInfo])
+def list_all(runner: ExperimentRunner = Depends(_runner)) -> list[ExperimentInfo]:
+    return [_info(job) for job in runner.storage.experiments()]
+
+
+def _job(runner: ExperimentRunner, job_id: str) -> dict[str, Any]:
+    job = runner.storage.experiment(job_id)
+    if job is None:
+        raise HTTPException(404, f"no experiment {job_id!r}")
+    return job
+
+
+@router.get("/{job_id}", response_model=ExperimentInfo, responses={404: {"description": "no such experiment"}})
+def get_one(job_id: str, runner: ExperimentRunner = Depends(_runner)) -> ExperimentInfo:
+    return _info(_job(runner, job_id))
+
+
+@router.get("/{job_id}/figures/{name}", response_class=FileResponse, responses={404: {"description": "no such figure"}})
+def figure(job_id: str, name: str, runner: ExperimentRunner = Depends(_runner)) -> FileResponse:
+    # Only names the job reported are served: no path from the request reaches the disk.
+    if name not in _job(runner, job_id)["figures"]:
+        raise HTTPException(404, f"experiment {job_id!r} has no figure {name!r}")
+    return FileResponse(runner.out_dir(job_id) / name, media_type="image/png")

@@ -1,0 +1,38 @@
+"""Run control: start, pause, reset, emergency stop (latched until cleared)."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Depends
+
+from server.api.deps import get_session, require_token, run_command
+from server.schemas import Ack
+from server.session import RobotSession
+
+router = APIRouter(prefix="/api", tags=["run"], dependencies=[Depends(require_token)])
+
+
+@router.post("/start", response_model=Ack, responses={409: {"description": "e-stop latched"}})
+async def start(session: RobotSession = Depends(get_session)) -> Ack:
+    return Ack(detail=await run_command(session, session.cmd_start()))
+
+
+@router.post("/pause", response_model=Ack)
+async def pause(session: RobotSession = Depends(get_session)) -> Ack:
+    return Ack(detail=await run_command(session, session.cmd_pause()))
+
+
+@router.post("/reset", response_model=Ack)
+async def reset(session: RobotSession = Depends(get_session)) -> Ack:
+    """Back to the origin with odometry cleared; periods, network, drive and damage kept."""
+    return Ack(detail=await run_command(session, session.cmd_reset()))
+
+
+@router.post("/estop", response_model=Ack)
+async def estop(session: RobotSession = Depends(get_session)) -> Ack:
+    """Stop all motion at once and hold the posture, latched until DELETE /api/estop."""
+    return Ack(detail=await run_command(session, session.cmd_estop()))
+
+
+@router.delete("/estop", response_model=Ack)
+async def clear_estop(session: RobotSession = Depends(get_session)) -> Ack:
+    return Ack(detail=await run_command(session, session.cmd_clear_estop()))

@@ -1,0 +1,83 @@
+"""The FastAPI app: REST API, WebSocket telemetry, dashboard files (issue 4).
+
+The lifespan owns everything with a thread or a port: the robot session's loop, the
+telemetry broadcaster, the recorder, the experiment runner and the viser server; it
+starts them in that order and stops them in reverse, so nothing outlives the app.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+from pathlib import Path
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from fastapi.staticfiles import StaticFiles
+
+from server.api import ROUTERS
+from server.api.experiments import ExperimentRunner
+from server.session import RobotSession
+from server.settings import Settings
+from server.storage import Recorder, Storage
+from server.ws import Telemetry
+from server.ws import router as ws_router
+
+log = logging.getLogger(__name__)
+
+WEB_DIR = Path(__file__).resolve().parent.parent / "web"
+
+
+def create_app(settings: Settings) -> FastAPI:
+    @contextlib.asynccontextmanager
+    async def lifespan(app: FastAPI):
+        async with contextlib.AsyncExitStack() as stack:
+            storage = Storage(settings.data_dir)
+            stack.callback(storage.close)
+            session = RobotSession(settings)
+            stack.callback(session.stop_loop)
+            recorder = Recorder(storage)
+            stack.callback(recorder.close)
+            session.add_tap(recorder.tap)
+            runner = ExperimentRunner(storage, settings.experiment_workers)
+            stack.callback(runner.close)
+            telemetry = Telemetry(session, settings.telemetry_hz)
+            app.state.settings = settings
+            app.state.session = session
+            app.state.storage = storage
+            app.state.recorder = recorder
+            app.state.experiments = runner
+            app.state.telemetry = telemetry
+            app.state.viser_port = None
+            session.start_loop()
+            telemetry.start()
+            stack.push_async_callback(telemetry.stop)
+            if settings.viser_port is not None:
+                from server.scene import RobotScene
+
+                scene = RobotScene(session, settings.host, settings.viser_port, settings.telemetry_hz)
+                stack.callback(scene.close)
+                app.state.viser_port = scene.port
+            log.info("serving %s backend, loop at %s Hz", session.robot.name, settings.target_wall_hz or "max")
+            yield
+
+    app = FastAPI(
+        title="hexapod-cpg",
+        summary="Control server of the AMOSII hexapod driven by multiple chaotic CPGs (Ren et al., IROS 2012).",
+        lifespan=lifespan,
+    )
+    app.state.settings = settings
+
+    @app.exception_handler(RequestValidationError)
+    async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
+        # 422 naming the field: loc says where, msg what is wrong; the raw input is not echoed.
+        errors = [{"loc": list(e["loc"]), "msg": e["msg"], "type": e["type"]} for e in exc.errors()]
+        return JSONResponse(status_code=422, content={"detail": errors})
+
+    for router in ROUTERS:
+        app.include_router(router)
+    app.include_router(ws_router)
+    if WEB_DIR.is_dir():
+        app.mount("/", StaticFiles(directory=WEB_DIR, html=True), name="web")
+    return app

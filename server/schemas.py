@@ -1,0 +1,394 @@
+"""Every request, response and telemetry-frame model of the control server (issue 4).
+
+The one schema module of design.md: the REST routers, the WebSocket handler and the
+dashboard all read these names. Units are SI and radians unless a name says otherwise
+(``heading_change_deg``); axes follow ROS REP 103 (x forward at reset, y left, z up, yaw
+counter-clockwise).
+"""
+
+from __future__ import annotations
+
+import enum
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from controller.layout import LEGS, MOTOR_NAMES
+from server.backends.base import LegDamage
+
+#: A CPG period (amosii.md §1: at most 10); ``None`` means no control, i.e. chaos.
+Period = Annotated[int, Field(ge=1, le=10)]
+
+
+class Role(str, enum.Enum):
+    MASTER = "master"
+    CLIENT = "client"
+
+
+class Direction(str, enum.Enum):
+    """Walking direction, set through the VRN side inputs (amosii.md §3)."""
+
+    FORWARD = "forward"
+    BACKWARD = "backward"
+    LEFT = "left"
+    RIGHT = "right"
+
+
+class Gait(str, enum.Enum):
+    """The five controlled gaits and chaos (amosii.md §4)."""
+
+    SLOW_WAVE = "slow_wave"
+    FAST_WAVE = "fast_wave"
+    TRANSITION = "transition"
+    TETRAPOD = "tetrapod"
+    TRIPOD = "tripod"
+    CHAOS = "chaos"
+
+
+#: CPG period of each gait (amosii.md §4: P = 4 tripod, 5 tetrapod, 6 transition, 8 fast
+#: wave, 9 slow wave); chaos = no control.
+GAIT_PERIODS: dict[Gait, int | None] = {
+    Gait.SLOW_WAVE: 9,
+    Gait.FAST_WAVE: 8,
+    Gait.TRANSITION: 6,
+    Gait.TETRAPOD: 5,
+    Gait.TRIPOD: 4,
+    Gait.CHAOS: None,
+}
+
+DamageMode = LegDamage
+
+
+class Strict(BaseModel):
+    """Request bodies: unknown fields are an error (422 naming the field)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
+# --- requests --------------------------------------------------------------------------
+
+
+class CpgPatch(Strict):
+    """``PATCH /api/cpgs/{id}``. An absent field is left as it is; ``period: null`` = chaos."""
+
+    period: Period | None = None
+    synchronized: bool | None = None
+
+    @model_validator(mode="after")
+    def _not_empty(self) -> CpgPatch:
+        if not self.model_fields_set & {"period", "synchronized"}:
+            raise ValueError("give period and/or synchronized")
+        if "synchronized" in self.model_fields_set and self.synchronized is None:
+            raise ValueError("synchronized must be true or false")
+        return self
+
+    @property
+    def sets_period(self) -> bool:
+        return "period" in self.model_fields_set
+
+
+class NetworkPut(Strict):
+    """``PUT /api/network``: how many CPGs drive the legs (amosii.md §5)."""
+
+    cpgs: Literal[1, 3, 6]
+
+
+class GaitPost(Strict):
+    """``POST /api/gait``: every CPG to the gait's period, clients synchronized."""
+
+    gait: Gait
+
+
+class DamagePut(Strict):
+    """``PUT /api/legs/{leg}/damage``."""
+
+    mode: DamageMode
+
+
+class DrivePut(Strict):
+    """``PUT /api/drive``."""
+
+    direction: Direction
+
+
+class ExperimentName(str, enum.Enum):
+    FIG10 = "fig10"
+    FIG12 = "fig12"
+    FIG13 = "fig13"
+    GAITS = "gaits"
+    CUSTOM = "custom"
+
+
+class ExperimentCreate(BaseModel):
+    """``POST /api/experiments``. Fields beyond name/trials/seed/settings are custom
+    settings too and are merged into ``settings``."""
+
+    model_config = ConfigDict(extra="allow")
+
+    name: ExperimentName
+    trials: int = Field(default=3, ge=1, le=100)
+    seed: int = Field(default=0, ge=0, le=2**31 - 1)
+    settings: dict[str, Any] = Field(default_factory=dict)
+
+    def all_settings(self) -> dict[str, Any]:
+        return {**self.settings, **(self.model_extra or {})}
+
+
+class RecordingCreate(Strict):
+    """``POST /api/recordings``: record the telemetry stream (every controller update)."""
+
+    name: str | None = Field(default=None, max_length=100)
+    max_duration_s: float | None = Field(default=None, gt=0, le=86400)
+    """Stop by itself after this much robot time."""
+
+
+# --- state -----------------------------------------------------------------------------
+
+
+class Pose(BaseModel):
+    """Body pose, m and rad (REP 103, world frame at reset)."""
+
+    x: float
+    y: float
+    z: float
+    roll: float
+    pitch: float
+    yaw: float
+
+
+class OdometryState(BaseModel):
+    distance_m: float
+    """Along the heading at reset."""
+    lateral_deviation_m: float
+    """Positive = left of the straight line through the start along the heading at reset."""
+    heading_change_deg: float
+    """Positive = turned left."""
+    arrived: bool
+
+
+class CpgState(BaseModel):
+    id: int
+    role: Role
+    legs: list[str]
+    period: int | None
+    """The CPG's own period; None = chaos (no control)."""
+    synchronized: bool
+    effective_period: int | None
+    """The period it oscillates with: the master's while synchronized."""
+    gait: str | None
+    """Gait name of the effective period (chaos when None; null for periods without one)."""
+    mu: float
+    output: list[float] = Field(min_length=2, max_length=2)
+    converged: bool
+
+
+class LegState(BaseModel):
+    damage: DamageMode | None
+    contact: bool | None
+    """None when the backend cannot measure it."""
+
+
+class LoopStats(BaseModel):
+    target_hz: float | None
+    """Controller updates per wall-clock second aimed at; None = as fast as possible."""
+    rate_hz: float
+    """Achieved over the last couple of seconds."""
+    jitter_ms_p50: float
+    jitter_ms_p99: float
+    overruns: int
+    """Updates that started more than one period late."""
+    updates: int
+    errors: int
+    """Updates that raised (logged; the loop went on)."""
+
+
+class State(BaseModel):
+    """``GET /api/state``."""
+
+    t: float
+    """Robot time since reset, s."""
+    step: int
+    running: bool
+    estop: bool
+    connected: bool
+    backend: str
+    network: int
+    drive: Direction
+    cpgs: list[CpgState]
+    legs: dict[str, LegState]
+    pose: Pose | None
+    """None when the backend cannot measure it."""
+    odometry: OdometryState | None
+    loop: LoopStats
+
+
+class Health(BaseModel):
+    status: Literal["ok", "degraded"]
+    backend: str
+    connected: bool
+
+
+class Config(BaseModel):
+    """``GET /api/config``: what the dashboard needs to embed the 3D view and talk to us."""
+
+    backend: str
+    viser_port: int | None
+    """None when the 3D view is off."""
+    target_hz: float
+    """Controller updates per second of robot time."""
+    speed: float | None
+    """Wall-clock speed factor; None = as fast as possible."""
+    telemetry_hz: float
+    token_required: bool
+    version: str
+    legs: list[str] = list(LEGS)
+    motor_names: list[str] = list(MOTOR_NAMES)
+
+
+class Ack(BaseModel):
+    """Reply to a mutation: what the change did, plus the state it left."""
+
+    ok: Literal[True] = True
+    detail: str
+
+
+# --- telemetry -------------------------------------------------------------------------
+
+
+class FrameCpg(BaseModel):
+    id: int
+    period: int | None
+    synchronized: bool
+    effective_period: int | None
+    output: list[float]
+    mu: float
+    converged: bool
+
+
+class Frame(BaseModel):
+    """One telemetry frame on ``/ws`` (``type = "frame"``), one per controller update
+    sent at the telemetry rate (stale frames dropped per client)."""
+
+    type: Literal["frame"] = "frame"
+    t: float
+    step: int
+    running: bool
+    estop: bool
+    connected: bool
+    cpgs: list[FrameCpg]
+    motors: list[float] = Field(min_length=19, max_length=19)
+    """The 19 commands of the last update, AMOSII order (controller.layout.MOTOR_NAMES)."""
+    joints: list[float] | None
+    """18 leg joint angles, rad (URDF joint frame)."""
+    joints_measured: bool
+    """False when ``joints`` are the commanded angles because the robot reports none."""
+    contacts: list[bool] | None
+    swing: list[bool] = Field(min_length=6, max_length=6)
+    """Leg lifted by the last commands (LEGS order)."""
+    legs: dict[str, DamageMode | None]
+    """Damage per leg."""
+    pose: Pose | None
+    odometry: OdometryState | None
+
+
+# --- WebSocket commands ----------------------------------------------------------------
+
+
+class WsCommandBase(Strict):
+    ref: str | int | None = Field(default=None, description="Echoed in the ack/error.")
+
+
+class WsSetCpg(WsCommandBase, CpgPatch):
+    cmd: Literal["set_cpg"]
+    id: int
+
+
+class WsSetNetwork(WsCommandBase, NetworkPut):
+    cmd: Literal["set_network"]
+
+
+class WsSetGait(WsCommandBase, GaitPost):
+    cmd: Literal["set_gait"]
+
+
+class WsSetDamage(WsCommandBase):
+    cmd: Literal["set_damage"]
+    leg: str
+    mode: DamageMode | None
+    """None repairs."""
+
+
+class WsSetDrive(WsCommandBase, DrivePut):
+    cmd: Literal["set_drive"]
+
+
+class WsSimple(WsCommandBase):
+    cmd: Literal["start", "pause", "reset", "estop", "clear_estop"]
+
+
+WsCommand = Annotated[
+    WsSetCpg | WsSetNetwork | WsSetGait | WsSetDamage | WsSetDrive | WsSimple,
+    Field(discriminator="cmd"),
+]
+
+
+class WsAck(BaseModel):
+    type: Literal["ack"] = "ack"
+    cmd: str
+    ref: str | int | None = None
+    detail: str
+
+
+class WsError(BaseModel):
+    type: Literal["error"] = "error"
+    cmd: str | None = None
+    ref: str | int | None = None
+    status: int
+    """The HTTP status the same request would get over REST (401, 404, 409, 422)."""
+    detail: Any
+
+
+# --- experiments and recordings --------------------------------------------------------
+
+
+class JobStatus(str, enum.Enum):
+    QUEUED = "queued"
+    RUNNING = "running"
+    DONE = "done"
+    FAILED = "failed"
+    INTERRUPTED = "interrupted"
+    """The server stopped while the job ran."""
+
+
+class ExperimentInfo(BaseModel):
+    id: str
+    name: str
+    trials: int
+    seed: int
+    settings: dict[str, Any]
+    status: JobStatus
+    progress: float = Field(ge=0, le=1)
+    created: float
+    """Unix time, s."""
+    finished: float | None
+    error: str | None
+    result: dict[str, Any] | None
+    """run_experiment(...).to_dict() without figure paths: trials, summary, table_md."""
+    figures: list[str]
+    """URLs under /api/experiments/{id}/figures/."""
+
+
+class ExperimentCreated(BaseModel):
+    id: str
+    url: str
+
+
+class RecordingInfo(BaseModel):
+    id: str
+    name: str | None
+    active: bool
+    created: float
+    """Unix time, s."""
+    rows: int
+    """Rows committed to disk."""
+    csv_url: str

@@ -1,0 +1,73 @@
+"""``hexapod-cpg serve``: the control server (issue 4)."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+from pydantic import ValidationError
+
+from server.settings import Settings
+
+
+def _speed(text: str) -> float | None:
+    if text == "max":
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--speed takes a factor > 0 or 'max', not {text!r}") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError("--speed must be > 0")
+    return value
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("serve", help="run the control server (REST, WebSocket, dashboard, 3D view)",
+                              description=__doc__)
+    p.add_argument("--backend", choices=("sim", "mboard"), default="sim", help="simulator or the real robot")
+    p.add_argument("--host", default="127.0.0.1", help="address to bind (default loopback; others need --token)")
+    p.add_argument("--port", type=int, default=8000, help="HTTP port (default 8000)")
+    p.add_argument("--viser-port", type=int, default=8080, help="3D view port (default 8080)")
+    p.add_argument("--no-viser", action="store_true", help="run without the 3D view")
+    p.add_argument("--device", help="serial port of the MBoard (mboard backend)")
+    p.add_argument("--token", help="secret every mutation must carry (Authorization: Bearer, /ws?token=)")
+    p.add_argument("--rate", type=float, default=20.0, help="controller updates per second of robot time (default 20)")
+    p.add_argument("--speed", type=_speed, default=1.0, help="simulator time factor, or 'max' (default 1)")
+    p.add_argument("--telemetry-hz", type=float, default=30.0, help="WebSocket and 3D frame rate (default 30)")
+    p.add_argument("--data-dir", type=Path, default=Path("data"), help="experiments and recordings (default ./data)")
+    p.add_argument("--seed", type=int, default=0, help="simulator seed (default 0)")
+    p.add_argument("--cpgs", type=int, choices=(1, 3, 6), default=3, help="CPGs at start (default 3)")
+    p.add_argument("--experiment-workers", type=int, default=1, help="worker processes per experiment job")
+    p.add_argument("--allow-origin", action="append", default=[], help="extra browser origin allowed on /ws")
+    p.add_argument("--log-level", default="info", choices=("debug", "info", "warning", "error"))
+    p.set_defaults(func=run)
+
+
+def settings_from_args(args: argparse.Namespace) -> Settings:
+    return Settings(
+        backend=args.backend, host=args.host, port=args.port,
+        viser_port=None if args.no_viser else args.viser_port, device=args.device, token=args.token,
+        rate_hz=args.rate, speed=args.speed, telemetry_hz=args.telemetry_hz, data_dir=args.data_dir,
+        seed=args.seed, n_cpgs=args.cpgs, experiment_workers=args.experiment_workers,
+        allowed_origins=tuple(args.allow_origin),
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        settings = settings_from_args(args)
+    except ValidationError as e:
+        for err in e.errors():
+            field = ".".join(map(str, err["loc"])) or "settings"
+            print(f"hexapod-cpg serve: {field}: {err['msg']}", file=sys.stderr)
+        return 2
+    import uvicorn
+
+    from server.app import create_app
+
+    logging.basicConfig(level=args.log_level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level=args.log_level)
+    return 0

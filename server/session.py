@@ -1,0 +1,448 @@
+"""The robot session: the one object that owns controller + backend (design.md, issue 4).
+
+A single loop thread runs the controller at a fixed rate paced against the clock; every
+other thread (REST, WebSocket, viser) sends commands through :meth:`RobotSession.submit`
+and reads the latest :class:`Snapshot`. Commands are applied between updates, so the
+controller and the physics are only ever touched by the loop thread.
+"""
+
+from __future__ import annotations
+
+import collections
+import concurrent.futures
+import dataclasses
+import logging
+import queue
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from controller import LocomotionController
+from controller.layout import LEGS, commands_to_joint_angles, standing_commands
+from server.backends.base import LegDamage, Observation, Robot
+from server.schemas import GAIT_PERIODS, CpgState, Direction, Frame, Gait, LegState, Pose, State
+from server.settings import Settings
+from server.trajectory import Odometry
+
+log = logging.getLogger(__name__)
+
+
+class CommandError(Exception):
+    """A command the session refuses; ``status`` is the HTTP status it maps to."""
+
+    status = 409
+
+    def __init__(self, detail: str):
+        super().__init__(detail)
+        self.detail = detail
+
+
+class NotFound(CommandError):
+    status = 404
+
+
+class Conflict(CommandError):
+    status = 409
+
+
+def open_robot(settings: Settings) -> Robot:
+    """The backend named by the settings (the one place that picks one)."""
+    if settings.backend == "sim":
+        from server.backends.sim import SimRobot
+
+        return SimRobot(seed=settings.seed, control_dt_s=1.0 / settings.rate_hz)
+    from server.backends.mboard import MBoardRobot
+
+    return MBoardRobot(device=settings.device)
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """What one update left: read by every consumer, never mutated after publishing."""
+
+    t: float
+    step: int
+    running: bool
+    estop: bool
+    connected: bool
+    network: int
+    drive: Direction
+    cpgs: list[dict[str, Any]]
+    motors: np.ndarray
+    joints: np.ndarray | None
+    joints_measured: bool
+    contacts: np.ndarray | None
+    swing: np.ndarray
+    damage: dict[str, LegDamage | None]
+    pose: np.ndarray | None
+    odometry: dict[str, Any] | None
+    wall_time: float = field(default_factory=time.monotonic)
+
+    def pose_model(self) -> Pose | None:
+        if self.pose is None:
+            return None
+        return Pose(**dict(zip(("x", "y", "z", "roll", "pitch", "yaw"), map(float, self.pose))))
+
+    def frame(self) -> Frame:
+        """The telemetry frame of this update (server.schemas.Frame)."""
+        return Frame(
+            t=self.t,
+            step=self.step,
+            running=self.running,
+            estop=self.estop,
+            connected=self.connected,
+            cpgs=[{k: c[k] for k in ("id", "period", "synchronized", "effective_period", "output", "mu", "converged")}
+                  for c in self.cpgs],
+            motors=self.motors.tolist(),
+            joints=None if self.joints is None else self.joints.tolist(),
+            joints_measured=self.joints_measured,
+            contacts=None if self.contacts is None else self.contacts.tolist(),
+            swing=self.swing.tolist(),
+            legs=self.damage,
+            pose=self.pose_model(),
+            odometry=self.odometry,
+        )
+
+    def state(self, backend: str, loop: dict[str, Any]) -> State:
+        """``GET /api/state`` of this update."""
+        return State(
+            t=self.t,
+            step=self.step,
+            running=self.running,
+            estop=self.estop,
+            connected=self.connected,
+            backend=backend,
+            network=self.network,
+            drive=self.drive,
+            cpgs=[CpgState(**{k: c[k] for k in CpgState.model_fields}) for c in self.cpgs],
+            legs={leg: LegState(damage=self.damage[leg],
+                                contact=None if self.contacts is None else bool(self.contacts[i]))
+                  for i, leg in enumerate(LEGS)},
+            pose=self.pose_model(),
+            odometry=self.odometry,
+            loop=loop,
+        )
+
+
+class LoopStats:
+    """Self-measurement of the loop: achieved rate, start jitter, overruns."""
+
+    WINDOW_S = 2.0
+
+    def __init__(self, target_hz: float | None, samples: int = 2000):
+        self.target_hz = target_hz
+        self._starts: collections.deque[float] = collections.deque()
+        self._jitter_s: collections.deque[float] = collections.deque(maxlen=samples)
+        self.overruns = 0
+        self.updates = 0
+        self.errors = 0
+        self._lock = threading.Lock()
+
+    def record(self, start: float, scheduled: float | None) -> None:
+        with self._lock:
+            self.updates += 1
+            self._starts.append(start)
+            while self._starts and self._starts[0] < start - self.WINDOW_S:
+                self._starts.popleft()
+            if scheduled is not None:
+                self._jitter_s.append(max(0.0, start - scheduled))
+
+    def summary(self) -> dict[str, Any]:
+        with self._lock:
+            starts = list(self._starts)
+            jitter = np.array(self._jitter_s) * 1e3 if self._jitter_s else np.zeros(1)
+        span = starts[-1] - starts[0] if len(starts) > 1 else 0.0
+        return {
+            "target_hz": self.target_hz,
+            "rate_hz": (len(starts) - 1) / span if span > 0 else 0.0,
+            "jitter_ms_p50": float(np.percentile(jitter, 50)),
+            "jitter_ms_p99": float(np.percentile(jitter, 99)),
+            "overruns": self.overruns,
+            "updates": self.updates,
+            "errors": self.errors,
+        }
+
+
+class RobotSession:
+    """Controller + backend + settings, driven by one paced loop thread."""
+
+    def __init__(self, settings: Settings, robot: Robot | None = None):
+        self.settings = settings
+        self.robot = robot if robot is not None else open_robot(settings)
+        self.ctrl = LocomotionController(n_cpgs=settings.n_cpgs)
+        self.stats = LoopStats(settings.target_wall_hz)
+        self._commands: queue.SimpleQueue[tuple[Callable[[], str], concurrent.futures.Future]] = queue.SimpleQueue()
+        self._taps: list[Callable[[Snapshot], None]] = []
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.running = False
+        self.estop = False
+        self.drive = Direction.FORWARD
+        self.damage: dict[str, LegDamage | None] = {leg: None for leg in LEGS}
+        self._odometry = Odometry()
+        self._held = standing_commands()
+        self._reset_robot()
+
+    # --- lifecycle (any thread) ---------------------------------------------------------
+
+    def start_loop(self) -> None:
+        self._thread = threading.Thread(target=self._run, name="robot-loop", daemon=True)
+        self._thread.start()
+
+    def stop_loop(self, timeout_s: float = 5.0) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout_s)
+        self._fail_pending(CommandError("the server is shutting down"))
+        self.robot.close()
+
+    def add_tap(self, tap: Callable[[Snapshot], None]) -> None:
+        """Call ``tap(snapshot)`` in the loop thread after every update; it must not block."""
+        self._taps = [*self._taps, tap]
+
+    def remove_tap(self, tap: Callable[[Snapshot], None]) -> None:
+        self._taps = [t for t in self._taps if t is not tap]
+
+    @property
+    def loop_alive(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    @property
+    def latest(self) -> Snapshot:
+        return self._latest
+
+    def submit(self, command: Callable[[], str]) -> concurrent.futures.Future:
+        """Queue ``command`` to run in the loop thread between updates.
+
+        The future resolves to the command's detail string or raises its CommandError."""
+        future: concurrent.futures.Future = concurrent.futures.Future()
+        if self._stop.is_set():
+            future.set_exception(CommandError("the server is shutting down"))
+        else:
+            self._commands.put((command, future))
+        return future
+
+    # --- commands (built anywhere, executed in the loop thread) --------------------------
+
+    def cmd_set_cpg(self, cpg_id: int, period: int | None, set_period: bool, synchronized: bool | None) -> Callable[[], str]:
+        def run() -> str:
+            self._check_cpg(cpg_id)
+            if synchronized is not None and cpg_id == 0:
+                raise Conflict("the master CPG (id 0) cannot be synchronized")
+            done = []
+            if set_period:
+                self.ctrl.set_period(cpg_id, period)
+                done.append(f"period {period if period is not None else 'chaos'}")
+            if synchronized is not None:
+                self.ctrl.set_synchronized(cpg_id, synchronized)
+                done.append("synchronized" if synchronized else "desynchronized")
+            return f"CPG {cpg_id}: " + ", ".join(done)
+
+        return run
+
+    def cmd_set_network(self, n_cpgs: int) -> Callable[[], str]:
+        def run() -> str:
+            self.ctrl.set_network(n_cpgs)
+            return f"network of {n_cpgs} CPGs"
+
+        return run
+
+    def cmd_set_gait(self, gait: Gait) -> Callable[[], str]:
+        def run() -> str:
+            period = GAIT_PERIODS[gait]
+            self.ctrl.set_gait(period)
+            return f"gait {gait.value}: every CPG at period {period if period is not None else 'chaos'}, synchronized"
+
+        return run
+
+    def cmd_set_damage(self, leg: str, mode: LegDamage | None) -> Callable[[], str]:
+        def run() -> str:
+            if leg not in LEGS:
+                raise NotFound(f"unknown leg {leg!r}; legs are {', '.join(LEGS)}")
+            self.robot.set_damage(leg, mode)
+            self.damage[leg] = mode
+            return f"{leg} repaired" if mode is None else f"{leg} {mode.value}"
+
+        return run
+
+    def cmd_set_drive(self, direction: Direction) -> Callable[[], str]:
+        def run() -> str:
+            self.ctrl.set_drive(direction.value)
+            self.drive = direction
+            return f"drive {direction.value}"
+
+        return run
+
+    def cmd_start(self) -> Callable[[], str]:
+        def run() -> str:
+            if self.estop:
+                raise Conflict("emergency stop is latched; clear it first (DELETE /api/estop)")
+            self.running = True
+            return "running"
+
+        return run
+
+    def cmd_pause(self) -> Callable[[], str]:
+        def run() -> str:
+            self.running = False
+            return "paused"
+
+        return run
+
+    def cmd_reset(self) -> Callable[[], str]:
+        def run() -> str:
+            self._reset_robot()
+            return "reset to the origin"
+
+        return run
+
+    def cmd_estop(self) -> Callable[[], str]:
+        def run() -> str:
+            self.estop = True
+            self.running = False
+            return "emergency stop latched: holding posture"
+
+        return run
+
+    def cmd_clear_estop(self) -> Callable[[], str]:
+        def run() -> str:
+            self.estop = False
+            return "emergency stop cleared (paused; start to walk)"
+
+        return run
+
+    # --- loop thread ---------------------------------------------------------------------
+
+    def _check_cpg(self, cpg_id: int) -> None:
+        n = len(self.ctrl.cpg_status())
+        if not 0 <= cpg_id < n:
+            raise NotFound(f"unknown CPG {cpg_id}; the network has CPGs 0..{n - 1}")
+
+    def _reset_robot(self) -> None:
+        """Back to the origin with odometry cleared; periods, network, drive, damage kept."""
+        status = self.ctrl.cpg_status()
+        # reset() goes back to the constructor's network and periods; keep the user's.
+        self.ctrl.reset()
+        self.ctrl.set_network(len(status))
+        for cpg in status:
+            self.ctrl.set_period(cpg["id"], cpg["period"])
+            if cpg["role"] == "client":
+                self.ctrl.set_synchronized(cpg["id"], cpg["synchronized"])
+        self.ctrl.set_drive(self.drive.value)
+        obs = self.robot.reset(self.settings.seed)
+        for leg, mode in self.damage.items():
+            self.robot.set_damage(leg, mode)
+        self._odometry = Odometry()
+        self._held = standing_commands()
+        self._publish(obs, self._held, np.zeros(len(LEGS), dtype=bool))
+
+    def _drain_commands(self) -> None:
+        while True:
+            try:
+                command, future = self._commands.get_nowait()
+            except queue.Empty:
+                return
+            if not future.set_running_or_notify_cancel():
+                continue
+            try:
+                future.set_result(command())
+            except CommandError as e:
+                future.set_exception(e)
+            except ValueError as e:
+                # The controller's own refusal of a combination (e.g. a period it cannot run).
+                future.set_exception(Conflict(str(e)))
+            except Exception as e:  # noqa: BLE001 - a bad command must not stop the loop
+                log.exception("command failed")
+                future.set_exception(CommandError(f"command failed: {e}"))
+
+    def _fail_pending(self, error: CommandError) -> None:
+        while True:
+            try:
+                _, future = self._commands.get_nowait()
+            except queue.Empty:
+                return
+            if future.set_running_or_notify_cancel():
+                future.set_exception(error)
+
+    def _update(self) -> None:
+        self._drain_commands()
+        if self.running:
+            commands = self.ctrl.step()
+            self._held = commands.copy()
+            obs = self.robot.apply(commands)
+            swing = np.asarray(self.ctrl.swing, dtype=bool)
+        elif self.estop:
+            # Hold the last posture: keep the servos on their last targets.
+            obs = self.robot.apply(self._held)
+            swing = self._latest.swing
+        else:
+            # Paused: the robot is not advanced; publish the unchanged state for telemetry.
+            self._publish_paused()
+            return
+        self._publish(obs, self._held, swing)
+
+    def _publish_paused(self) -> None:
+        self._latest = dataclasses.replace(
+            self._latest, running=False, estop=self.estop, drive=self.drive,
+            network=len(self.ctrl.cpg_status()), cpgs=self.ctrl.cpg_status(),
+            damage=dict(self.damage), wall_time=time.monotonic())
+        for tap in self._taps:
+            tap(self._latest)
+
+    def _publish(self, obs: Observation, commands: np.ndarray, swing: np.ndarray) -> None:
+        joints = obs.joints
+        joints_measured = obs.joints_measured and joints is not None
+        if not joints_measured:
+            joints = commands_to_joint_angles(commands)[:18]
+        odometry = None
+        if obs.pose is not None:
+            odometry = self._odometry.update(obs.pose)
+        self._latest = Snapshot(
+            t=float(obs.t),
+            step=int(self.ctrl.t),
+            running=self.running,
+            estop=self.estop,
+            connected=bool(obs.connected),
+            network=len(self.ctrl.cpg_status()),
+            drive=self.drive,
+            cpgs=self.ctrl.cpg_status(),
+            motors=np.array(commands, dtype=float),
+            joints=np.array(joints, dtype=float),
+            joints_measured=joints_measured,
+            contacts=None if obs.contacts is None else np.asarray(obs.contacts, dtype=bool),
+            swing=np.array(swing, dtype=bool),
+            damage=dict(self.damage),
+            pose=None if obs.pose is None else np.array(obs.pose, dtype=float),
+            odometry=odometry,
+        )
+        for tap in self._taps:
+            tap(self._latest)
+
+    def _run(self) -> None:
+        period = None if self.stats.target_hz is None else 1.0 / self.stats.target_hz
+        # Unpaced and idle (paused), tick at the telemetry rate rather than spin.
+        idle_s = 1.0 / self.settings.telemetry_hz
+        scheduled = time.monotonic()
+        while not self._stop.is_set():
+            start = time.monotonic()
+            self.stats.record(start, None if period is None else scheduled)
+            try:
+                self._update()
+            except Exception:  # noqa: BLE001 - log, keep the state, go on (issue 4)
+                self.stats.errors += 1
+                log.exception("control update failed")
+            if period is None:
+                if not (self.running or self.estop):
+                    self._stop.wait(idle_s)
+                continue
+            scheduled += period
+            now = time.monotonic()
+            if now > scheduled + period:
+                # More than a whole period late: count it and re-anchor instead of bursting.
+                self.stats.overruns += 1
+                scheduled = now
+            else:
+                self._stop.wait(max(0.0, scheduled - now))

@@ -1,0 +1,203 @@
+"""WebSocket ``/ws``: telemetry frames out, commands in (issue 4).
+
+One broadcaster task samples the session's latest update at the telemetry rate and
+serialises it once; each client holds at most one pending frame, overwritten by the next
+(stale frames dropped), so a slow or stalled client never slows the loop or the others.
+Commands ``{"cmd": ..., ...}`` are validated with server.schemas.WsCommand and answered
+with an ack or an error carrying the HTTP status the same REST call would get.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import collections
+import json
+import logging
+from typing import Callable
+from urllib.parse import urlsplit
+
+from fastapi import APIRouter, WebSocket, WebSocketDisconnect
+from pydantic import TypeAdapter, ValidationError
+
+from server.api.deps import COMMAND_TIMEOUT_S, token_ok
+from server.schemas import (
+    WsAck, WsCommand, WsError, WsSetCpg, WsSetDamage, WsSetDrive, WsSetGait, WsSetNetwork, WsSimple,
+)
+from server.session import CommandError, RobotSession
+
+log = logging.getLogger(__name__)
+router = APIRouter()
+_commands = TypeAdapter(WsCommand)
+
+
+class _Client:
+    """Outgoing side of one connection: replies are queued, frames replace each other."""
+
+    MAX_REPLIES = 100
+
+    def __init__(self) -> None:
+        self.frame: str | None = None
+        self.replies: collections.deque[str] = collections.deque(maxlen=self.MAX_REPLIES)
+        self.wake = asyncio.Event()
+        self.frames_sent = 0
+
+    def offer_frame(self, text: str) -> None:
+        self.frame = text
+        self.wake.set()
+
+    def reply(self, message: WsAck | WsError) -> None:
+        self.replies.append(message.model_dump_json())
+        self.wake.set()
+
+    async def send_forever(self, ws: WebSocket) -> None:
+        while True:
+            await self.wake.wait()
+            self.wake.clear()
+            while self.replies:
+                await ws.send_text(self.replies.popleft())
+            if self.frame is not None:
+                text, self.frame = self.frame, None
+                await ws.send_text(text)
+                self.frames_sent += 1
+
+
+class Telemetry:
+    """Fans the session's frames out to every connected client at ``rate_hz``."""
+
+    def __init__(self, session: RobotSession, rate_hz: float):
+        self.session = session
+        self.period_s = 1.0 / rate_hz
+        self.clients: set[_Client] = set()
+        self._task: asyncio.Task | None = None
+
+    def start(self) -> None:
+        self._task = asyncio.get_running_loop().create_task(self._broadcast(), name="telemetry")
+
+    async def stop(self) -> None:
+        if self._task is not None:
+            self._task.cancel()
+            try:
+                await self._task
+            except asyncio.CancelledError:
+                pass
+
+    async def _broadcast(self) -> None:
+        loop = asyncio.get_running_loop()
+        last = None
+        deadline = loop.time()
+        while True:
+            deadline = max(deadline + self.period_s, loop.time())
+            await asyncio.sleep(deadline - loop.time())
+            snapshot = self.session.latest
+            if snapshot is last or not self.clients:
+                continue
+            last = snapshot
+            try:
+                text = snapshot.frame().model_dump_json()
+            except Exception:  # noqa: BLE001 - a bad frame is logged, the stream goes on
+                log.exception("could not serialise a telemetry frame")
+                continue
+            for client in self.clients:
+                client.offer_frame(text)
+
+
+def origin_allowed(ws: WebSocket, extra: tuple[str, ...]) -> bool:
+    """Browsers send Origin: it must be this server (same host:port) or a configured one.
+
+    Clients without Origin (scripts) are not browsers and cannot be tricked by a page."""
+    origin = ws.headers.get("origin")
+    if origin is None:
+        return True
+    if origin in extra:
+        return True
+    return urlsplit(origin).netloc.lower() == ws.headers.get("host", "").lower()
+
+
+def session_command(session: RobotSession, cmd: WsCommand) -> Callable[[], str]:
+    """The session command a WebSocket message asks for (same as its REST twin)."""
+    if isinstance(cmd, WsSetCpg):
+        return session.cmd_set_cpg(cmd.id, cmd.period, cmd.sets_period, cmd.synchronized)
+    if isinstance(cmd, WsSetNetwork):
+        return session.cmd_set_network(cmd.cpgs)
+    if isinstance(cmd, WsSetGait):
+        return session.cmd_set_gait(cmd.gait)
+    if isinstance(cmd, WsSetDamage):
+        return session.cmd_set_damage(cmd.leg, cmd.mode)
+    if isinstance(cmd, WsSetDrive):
+        return session.cmd_set_drive(cmd.direction)
+    assert isinstance(cmd, WsSimple)
+    return {
+        "start": session.cmd_start,
+        "pause": session.cmd_pause,
+        "reset": session.cmd_reset,
+        "estop": session.cmd_estop,
+        "clear_estop": session.cmd_clear_estop,
+    }[cmd.cmd]()
+
+
+def _peek(text: str, key: str):
+    try:
+        value = json.loads(text).get(key)
+    except (ValueError, AttributeError):
+        return None
+    return value if isinstance(value, (str, int)) and not isinstance(value, bool) else None
+
+
+async def _handle(ws_text: str, session: RobotSession, authorized: bool) -> WsAck | WsError:
+    try:
+        cmd = _commands.validate_json(ws_text)
+    except ValidationError as e:
+        return WsError(cmd=_peek(ws_text, "cmd"), ref=_peek(ws_text, "ref"), status=422,
+                       detail=e.errors(include_url=False, include_context=False, include_input=False))
+    if not authorized:
+        return WsError(cmd=cmd.cmd, ref=cmd.ref, status=401,
+                       detail="this server needs its token: connect to /ws?token=<token>")
+    future = session.submit(session_command(session, cmd))
+    try:
+        detail = await asyncio.wait_for(asyncio.wrap_future(future), COMMAND_TIMEOUT_S)
+    except CommandError as e:
+        return WsError(cmd=cmd.cmd, ref=cmd.ref, status=e.status, detail=e.detail)
+    except asyncio.TimeoutError:
+        future.cancel()
+        return WsError(cmd=cmd.cmd, ref=cmd.ref, status=503, detail="the control loop did not answer in time")
+    return WsAck(cmd=cmd.cmd, ref=cmd.ref, detail=detail)
+
+
+@router.websocket("/ws")
+async def telemetry_socket(ws: WebSocket, token: str | None = None) -> None:
+    app = ws.app
+    settings = app.state.settings
+    if not origin_allowed(ws, settings.allowed_origins):
+        await ws.close(code=1008, reason="origin not allowed")
+        return
+    authorized = token_ok(settings.token, token)
+    session: RobotSession = app.state.session
+    telemetry: Telemetry = app.state.telemetry
+    await ws.accept()
+    client = _Client()
+    telemetry.clients.add(client)
+    sender = asyncio.create_task(client.send_forever(ws))
+    try:
+        while True:
+            receive = asyncio.create_task(ws.receive())
+            done, _ = await asyncio.wait({receive, sender}, return_when=asyncio.FIRST_COMPLETED)
+            if sender in done:
+                receive.cancel()
+                break
+            message = receive.result()
+            if message["type"] == "websocket.disconnect":
+                break
+            text = message.get("text")
+            if text is None:
+                client.reply(WsError(status=422, detail="send commands as JSON text messages"))
+                continue
+            client.reply(await _handle(text, session, authorized))
+    except WebSocketDisconnect:
+        pass
+    finally:
+        telemetry.clients.discard(client)
+        sender.cancel()
+        try:
+            await sender
+        except (asyncio.CancelledError, Exception):  # noqa: BLE001 - the connection is gone anyway
+            pass
