@@ -4,7 +4,8 @@ One :meth:`SimRobot.apply` is one controller update: the 19 commands become serv
 angles (``controller.layout.commands_to_joint_angles``, §6), then the physics runs
 ``control_dt_s / physics_dt_s`` fixed steps. The servos are PyBullet position motors used
 as the original simulator's velocity servos (§7): joint speed = gain × angle error, capped at
-6.16 rad/s, torque capped at 19.6 N·m (backbone 3×).
+6.16 rad/s, torque capped at 19.6 N·m (backbone 3×). (PyBullet's motor is a pure velocity
+servo only with ``velocityGain = 1``; with 0 it integrates the error and the legs chatter.)
 
 Default control rate 20 Hz (``control_dt_s = 0.05``). The original simulator ran 10 Hz and
 the real robot 20–50 Hz (§7). The gaits come from delays and sawtooth ramps counted in
@@ -89,7 +90,8 @@ class SimRobot:
 
     - ``seed`` (0): seed of the first :meth:`reset`; it only matters with a perturbation.
     - ``control_dt_s`` (0.05): robot time per controller update (20 Hz, see module doc).
-    - ``physics_dt_s`` (1/240): fixed physics step; must divide ``control_dt_s``.
+    - ``physics_dt_s`` (0.01): fixed physics step, the original simulator's (§7); must
+      divide ``control_dt_s``. Gait speeds agree with 1/240 s within 2 % (docs/simulation.md).
     - ``gui`` (False): open the PyBullet GUI instead of DIRECT.
     - ``friction`` (1.0): Coulomb friction of foot and floor (PyBullet multiplies the two;
       the floor is 1.0, so this is the effective coefficient).
@@ -104,10 +106,12 @@ class SimRobot:
         *,
         seed: int = 0,
         control_dt_s: float = 0.05,
-        physics_dt_s: float = 1.0 / 240.0,
+        physics_dt_s: float = 0.01,
         gui: bool = False,
         friction: float = 1.0,
         servo_gain_per_s: float = 20.0,
+        foot_stiffness_n_m: float = 3000.0,
+        foot_damping_n_s_m: float = 60.0,
         perturbation: PerturbationSpec | None = None,
         urdf_path: Path = URDF_PATH,
     ) -> None:
@@ -121,6 +125,8 @@ class SimRobot:
         self.substeps = int(round(substeps))
         self.friction = float(friction)
         self.servo_gain_per_s = float(servo_gain_per_s)
+        self.foot_stiffness_n_m = float(foot_stiffness_n_m)
+        self.foot_damping_n_s_m = float(foot_damping_n_s_m)
         self.perturbation_spec = perturbation
         self.perturbation = Perturbation()
         self.urdf_path = Path(urdf_path)
@@ -155,6 +161,14 @@ class SimRobot:
             # lets a standing robot slide centimetres and turn degrees in 10 s).
             pybullet.changeDynamics(
                 self._robot, link, lateralFriction=friction, frictionAnchor=1, physicsClientId=c
+            )
+        for link in self._foot_links:
+            # The foot spring (§7) as a compliant contact: stiff servos on six legs are
+            # statically indeterminate, and without compliance millimetre differences in
+            # foot height leave feet hanging in the air during stance.
+            pybullet.changeDynamics(
+                self._robot, link, contactStiffness=self.foot_stiffness_n_m,
+                contactDamping=self.foot_damping_n_s_m, physicsClientId=c,
             )
         self._offsets = np.concatenate([np.asarray(self.perturbation.joint_offset_rad), [0.0]])
         self._stance_rad = commands_to_joint_angles(standing_commands())
@@ -249,7 +263,7 @@ class SimRobot:
             if powered[k]:
                 pybullet.setJointMotorControl2(
                     self._robot, j, pybullet.POSITION_CONTROL, targetPosition=float(targets[k]),
-                    positionGain=gain, velocityGain=0.0, maxVelocity=SERVO_SPEED_RAD_S,
+                    positionGain=gain, velocityGain=1.0, maxVelocity=SERVO_SPEED_RAD_S,
                     force=BACKBONE_TORQUE_NM if k == N_MOTORS - 1 else LEG_TORQUE_NM, physicsClientId=c,
                 )
             else:
