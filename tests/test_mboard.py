@@ -1,0 +1,406 @@
+"""MBoardRobot over real pseudo-terminals: exact bytes, resync, safety, unplug/replug.
+
+Two kinds of far end: a bare ``os.openpty()`` pair the test reads and writes itself (for exact
+bytes and hand-made replies), and the board emulator on a pty or loopback TCP.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures
+import logging
+import os
+import select
+import time
+import tty
+
+import numpy as np
+import pytest
+
+from controller import LocomotionController
+from controller.layout import CTR, LEGS, N_MOTORS, TC, commands_to_joint_angles, standing_commands
+from server.backends.base import LegDamage
+from server.backends.mboard import MBoardRobot, UnsupportedDamage
+from server.backends.mboard_emulator import BoardEmulator, EmulatorLink
+from server.backends.mboard_protocol import MOTOR_CHANNELS, motor_frame, sensor_reply
+
+STANDING = standing_commands()
+#: A posture far from standing: TCs swung, CTrs part lifted.
+WALKING = STANDING.copy()
+WALKING[TC] += 0.3
+WALKING[CTR] = 0.8
+#: Largest angle one servo byte step is (rad), per motor: joint range / byte span.
+_RANGE_RAD = commands_to_joint_angles(np.full(N_MOTORS, -1.0)) - commands_to_joint_angles(np.full(N_MOTORS, 1.0))
+BYTE_STEP_RAD = np.abs(_RANGE_RAD) / np.array([abs(hi - lo) for _, lo, hi in MOTOR_CHANNELS.values()])
+
+
+# --- a bare pty the test plays the board on ----------------------------------------------
+
+@pytest.fixture
+def bare_pty():
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    yield master, os.ttyname(slave)
+    for fd in (master, slave):
+        try:
+            os.close(fd)
+        except OSError:
+            pass
+
+
+def read_exact(fd: int, n: int, timeout_s: float = 2.0) -> bytes:
+    out = b""
+    deadline = time.monotonic() + timeout_s
+    while len(out) < n:
+        left = deadline - time.monotonic()
+        if left <= 0 or not select.select([fd], [], [], left)[0]:
+            break
+        out += os.read(fd, n - len(out))
+    return out
+
+
+def quiet(fd: int, window_s: float) -> bytes:
+    """Everything that arrives on ``fd`` within ``window_s``."""
+    return read_exact(fd, 1 << 16, window_s)
+
+
+def reply_with(raw_by_channel: dict[int, int], fill: int = 50) -> bytes:
+    raw = np.full(32, fill)
+    for channel, value in raw_by_channel.items():
+        raw[channel - 1] = value
+    return sensor_reply(raw)
+
+
+@pytest.fixture
+def pool():
+    with concurrent.futures.ThreadPoolExecutor(1) as ex:
+        yield ex
+
+
+def test_apply_writes_the_exact_frame_and_request_then_parses_the_reply(bare_pty, pool):
+    master, path = bare_pty
+    robot = MBoardRobot(path, start_ramp_s=0.0, read_timeout_s=0.5)
+    try:
+        u = np.linspace(-1.2, 1.2, N_MOTORS)
+        pending = pool.submit(robot.apply, u)
+        wire = read_exact(master, 36)
+        assert wire == motor_frame(u) + b"\x02\x00"
+        # RF (R0, channel 13) and LH (L2, channel 10) on the ground; the rest off it.
+        os.write(master, reply_with({13: 90, 10: 110, 9: 30, 11: 60, 12: 30, 14: 40, 29: 77}))
+        obs = pending.result(2)
+        assert obs.connected
+        assert obs.contacts.tolist() == [True, False, False, False, False, True]
+        assert obs.foot_sensors.tolist() == [1.0, 0.0, 0.0, 0.0, 0.0, 1.0]
+        assert obs.sensors["current_raw"] == 77.0 and obs.sensors["current"] == pytest.approx(77 / 255)
+        assert obs.pose is None and obs.joints_measured is False
+        assert np.allclose(obs.joints, commands_to_joint_angles(np.clip(u, -1, 1))[:18])
+    finally:
+        robot.close()
+
+
+def test_garbage_before_a_reply_is_resynchronised(bare_pty, pool):
+    master, path = bare_pty
+    robot = MBoardRobot(path, start_ramp_s=0.0, read_timeout_s=0.3)
+    try:
+        pending = pool.submit(robot.apply, STANDING)
+        read_exact(master, 36)
+        os.write(master, bytes([7, 7, 7]) + reply_with({13: 90})[:30])  # 33 bytes, last not sync
+        assert read_exact(master, 2) == b"\x02\x00"  # asked again after flushing
+        os.write(master, reply_with({13: 90}))
+        obs = pending.result(2)
+        assert obs.connected and obs.contacts[0]
+        assert robot.counters["resyncs"] == 1 and robot.counters["faults"] == 0
+    finally:
+        robot.close()
+
+
+def test_short_replies_then_silence_mean_disconnected_not_an_exception(bare_pty, pool):
+    master, path = bare_pty
+    robot = MBoardRobot(path, start_ramp_s=0.0, read_timeout_s=0.05, sync_attempts=3)
+    try:
+        pending = pool.submit(robot.apply, STANDING)
+        read_exact(master, 36)
+        os.write(master, b"\x11" * 10)
+        obs = pending.result(2)
+        assert not obs.connected and obs.contacts is None and obs.sensors == {}
+        assert "no valid sensor reply in 3 requests" in robot.last_error
+        # Disconnected and backing off: apply returns at once without touching the port.
+        start = time.monotonic()
+        assert not robot.apply(STANDING).connected
+        assert time.monotonic() - start < 0.02
+    finally:
+        robot.close()
+
+
+def test_non_finite_commands_hold_the_last_valid_frame(bare_pty, pool, caplog):
+    master, path = bare_pty
+    robot = MBoardRobot(path, start_ramp_s=0.0, read_timeout_s=0.5)
+    try:
+        sent = []
+        bad = WALKING.copy()
+        bad[3] = np.nan
+        with caplog.at_level(logging.WARNING, logger="server.backends.mboard"):
+            for u in (WALKING, bad, np.full(N_MOTORS, np.inf)):
+                pending = pool.submit(robot.apply, u)
+                sent.append(read_exact(master, 36))
+                os.write(master, reply_with({}))
+                assert pending.result(2).connected
+        assert sent[0] == sent[1] == sent[2] == motor_frame(WALKING) + b"\x02\x00"
+        assert robot.counters["refused_commands"] == 2
+        assert len([r for r in caplog.records if "non-finite" in r.message]) == 1
+        with pytest.raises(ValueError, match="19"):
+            robot.apply(np.zeros(3))
+    finally:
+        robot.close()
+
+
+# --- against the emulator ----------------------------------------------------------------
+
+@pytest.fixture
+def emulator(tmp_path):
+    board = BoardEmulator(seed=3)
+    link = EmulatorLink(board, link_path=tmp_path / "amosii-tty")
+    link.start()
+    yield board, link
+    link.close()
+
+
+def make_robot(url: str, **kw) -> MBoardRobot:
+    options = dict(start_ramp_s=0.0, read_timeout_s=0.05, watchdog_timeout_s=5.0, retry_backoff_s=(0.05, 0.2))
+    options.update(kw)
+    return MBoardRobot(url, **options)
+
+
+def wait_for(predicate, timeout_s: float, step=None, every_s: float = 0.02):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if step is not None:
+            step()
+        if predicate():
+            return True
+        time.sleep(every_s)
+    return False
+
+
+def test_start_ramps_from_standing_to_the_walking_posture(emulator):
+    board, link = emulator
+    robot = make_robot(link.url, start_ramp_s=0.5)
+    try:
+        assert robot.reset().connected
+        assert np.allclose(board.commands, STANDING, atol=0.01)
+        seen, times = [], []
+        start = time.monotonic()
+        while time.monotonic() - start < 0.8:
+            robot.apply(WALKING)
+            seen.append(board.commands.copy())
+            times.append(time.monotonic() - start)
+            time.sleep(0.02)
+        distance = np.array([np.abs(c - WALKING).max() for c in seen])
+        full = np.abs(STANDING - WALKING).max()
+        assert distance[0] > 0.9 * full  # the first frame is (nearly) the standing posture
+        assert np.all(np.diff(distance) <= 0.01)  # moving only towards the target
+        mid = distance[(np.array(times) > 0.2) & (np.array(times) < 0.3)]
+        assert np.all((mid > 0.3 * full) & (mid < 0.7 * full))
+        assert distance[-1] < 0.01  # there after the ramp
+        # No jump: each update moves at most what the ramp allows in the time it took.
+        step = np.abs(np.diff(np.array(seen), axis=0)).max(axis=1)
+        assert np.all(step <= full * (np.diff(times) + 0.02) / 0.5 + 0.01)
+    finally:
+        robot.close()
+
+
+def test_watchdog_sends_standing_once_and_stops_streaming(emulator):
+    board, link = emulator
+    robot = make_robot(link.url, watchdog_timeout_s=0.2, start_ramp_s=0.3)
+    try:
+        robot.reset()
+        for _ in range(30):
+            robot.apply(WALKING)
+            time.sleep(0.015)
+        assert np.allclose(board.commands, WALKING, atol=0.01)
+        frames = board.frames
+        time.sleep(0.6)
+        assert board.frames == frames + 1
+        assert np.allclose(board.commands, STANDING, atol=0.01)
+        assert robot.counters["watchdog_stops"] == 1 and not robot.link_status()["streaming"]
+        time.sleep(0.3)
+        assert board.frames == frames + 1  # once, then silence
+        # Updates again: streaming resumes, ramping from standing instead of jumping.
+        robot.apply(WALKING)
+        assert np.abs(board.commands - STANDING).max() < 0.1
+    finally:
+        robot.close()
+
+
+def test_close_sends_the_standing_posture(emulator):
+    board, link = emulator
+    robot = make_robot(link.url)
+    robot.reset()
+    robot.apply(WALKING)
+    assert np.allclose(board.commands, WALKING, atol=0.01)
+    frames = board.frames
+    robot.close()
+    time.sleep(0.1)
+    assert board.frames == frames + 1
+    assert np.allclose(board.commands, STANDING, atol=0.01)
+    robot.close()  # idempotent
+    with pytest.raises(RuntimeError, match="closed"):
+        robot.apply(WALKING)
+
+
+def test_held_commands_hold_the_posture(emulator):
+    """E-stop: the session keeps sending its held commands; the board gets the same frame."""
+    board, link = emulator
+    robot = make_robot(link.url, start_ramp_s=0.1)
+    ctrl = LocomotionController(n_cpgs=1)
+    try:
+        robot.reset()
+        for _ in range(30):
+            robot.apply(ctrl.step())
+            time.sleep(0.01)
+        held = ctrl.motors.copy()
+        channels = []
+        for _ in range(10):
+            robot.apply(held)
+            channels.append(board.channels.copy())
+        assert all(np.array_equal(c, channels[0]) for c in channels)
+        assert np.allclose(board.commands, held, atol=0.01)
+    finally:
+        robot.close()
+
+
+def test_emulator_follows_the_controller_through_a_gait_cycle(emulator):
+    board, link = emulator
+    robot = make_robot(link.url)
+    ctrl = LocomotionController(n_cpgs=1, period=4)
+    try:
+        for _ in range(400):  # let the chaos control settle on the period-4 orbit
+            ctrl.step()
+        robot.reset()
+        angles, lifted_seen, ground_seen = [], np.zeros(6, bool), np.zeros(6, bool)
+        for _ in range(2 * 36):  # two tripod cycles (T = 36 updates)
+            u = ctrl.step().copy()
+            obs = robot.apply(u)
+            assert obs.connected
+            error = np.abs(board.joint_angles - commands_to_joint_angles(u))
+            assert np.all(error <= BYTE_STEP_RAD + 1e-9)
+            angles.append(board.joint_angles.copy())
+            # Feet: stance legs are on the ground, clearly lifted legs are not; the driver
+            # reads the same back through the foot sensors.
+            lift = u[CTR] - STANDING[CTR]
+            assert np.all(board.feet_on_ground[~ctrl.swing])
+            assert not np.any(board.feet_on_ground[ctrl.swing & (lift > 0.05)])
+            assert obs.contacts.tolist() == board.feet_on_ground.tolist()
+            lifted_seen |= ~obs.contacts
+            ground_seen |= obs.contacts
+        sweep = np.ptp(np.array(angles)[:, :18], axis=0)
+        assert np.all(sweep > np.radians(3))  # every leg joint moved through the cycle
+        assert lifted_seen.all() and ground_seen.all()
+    finally:
+        robot.close()
+
+
+def test_damage_by_commands(emulator):
+    board, link = emulator
+    robot = make_robot(link.url)
+    try:
+        robot.reset()
+        rf, lm = LEGS.index("RF"), LEGS.index("LM")
+        robot.set_damage("RF", LegDamage.CTR_LOCKED)
+        robot.set_damage("LM", "lifted")
+        u = np.full(N_MOTORS, 0.95)
+        obs = robot.apply(u)
+        ctr = board.commands[CTR]
+        assert ctr[rf] == pytest.approx(STANDING[CTR][rf], abs=0.01)
+        assert ctr[lm] == pytest.approx(1.0, abs=0.01)
+        assert board.commands[TC][lm] == pytest.approx(STANDING[TC][lm], abs=0.01)
+        assert board.commands[TC][rf] == pytest.approx(0.95, abs=0.01)  # TC still driven
+        assert obs.contacts[rf] and not obs.contacts[lm]
+        with pytest.raises(UnsupportedDamage, match="unpowered"):
+            robot.set_damage("RH", LegDamage.UNPOWERED)
+        with pytest.raises(ValueError, match="leg"):
+            robot.set_damage("XX", None)
+        robot.set_damage("RF", None)
+        robot.apply(u)
+        assert board.commands[CTR][rf] == pytest.approx(0.95, abs=0.01)
+    finally:
+        robot.close()
+
+
+def test_unplug_and_replug_recover_without_restart(emulator):
+    board, link = emulator
+    robot = make_robot(link.url, start_ramp_s=0.3)
+    ctrl = LocomotionController(n_cpgs=3)
+    try:
+        robot.reset()
+        for _ in range(20):
+            assert robot.apply(ctrl.step()).connected
+        link.unplug()
+        before = board.frames
+        durations, states = [], []
+        for _ in range(20):
+            start = time.monotonic()
+            states.append(robot.apply(ctrl.step()).connected)
+            durations.append(time.monotonic() - start)
+            time.sleep(0.02)
+        assert not any(states)
+        assert max(durations) < 0.05  # a vanished port fails fast; the loop keeps its rate
+        assert "could not open port" in robot.last_error or "No such file" in robot.last_error
+        posture = robot._board_posture.copy()
+        link.replug()
+        assert wait_for(lambda: robot.apply(ctrl.step()).connected, 2.0)
+        assert board.frames > before
+        # Streaming restarted with a ramp from the posture the board was left in.
+        assert np.abs(board.commands - posture).max() < 0.2
+        assert robot.counters["reconnects"] >= 2
+    finally:
+        robot.close()
+
+
+@pytest.mark.parametrize("mode", ["silent", "garbage"])
+def test_a_silent_or_garbling_board_disconnects_then_recovers(emulator, mode):
+    board, link = emulator
+    robot = make_robot(link.url)
+    try:
+        assert robot.reset().connected
+        board.set_mode(mode)
+        start = time.monotonic()
+        assert not robot.apply(WALKING).connected
+        assert time.monotonic() - start < 3 * 0.05 + 0.1  # bounded by the read timeouts
+        board.set_mode("normal")
+        assert wait_for(lambda: robot.apply(WALKING).connected, 2.0)
+        assert robot.apply(WALKING).contacts is not None
+    finally:
+        robot.close()
+
+
+def test_an_absent_port_at_start_is_a_fault_not_a_crash(tmp_path):
+    robot = make_robot(str(tmp_path / "ttyUSB9"))
+    try:
+        obs = robot.reset()
+        assert not obs.connected and obs.contacts is None
+        assert not robot.apply(WALKING).connected
+    finally:
+        robot.close()
+    with pytest.raises(ValueError, match="protocol"):
+        MBoardRobot("nosuch://x")
+    with pytest.raises(ValueError, match="watchdog_timeout_s"):
+        MBoardRobot(str(tmp_path / "x"), watchdog_timeout_s=0)
+
+
+def test_socket_url_and_tcp_link_drop():
+    board = BoardEmulator()
+    link = EmulatorLink(board, tcp_port=0)
+    url = link.start()
+    robot = make_robot(url)
+    try:
+        assert url.startswith("socket://127.0.0.1:")
+        assert robot.reset().connected
+        robot.apply(WALKING)
+        assert np.allclose(board.commands, WALKING, atol=0.01)
+        link.unplug()
+        assert wait_for(lambda: not robot.apply(WALKING).connected, 1.0)
+        link.replug()
+        assert wait_for(lambda: robot.apply(WALKING).connected, 2.0)
+    finally:
+        robot.close()
+        link.close()
