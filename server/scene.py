@@ -107,13 +107,21 @@ class RobotScene:
         self._colours = {leg: None for leg in LEGS}
         self.trace = Trace()
         self._trace_handle = scene.add_line_segments("/trace", self.trace.segments(), TRACE_RGB, thickness=0.008)
-        reference = np.array([[[0.0, 0.0, FLOOR_Z_M], [REFERENCE_LENGTH_M, 0.0, FLOOR_Z_M]]], dtype=np.float32)
-        scene.add_line_segments("/reference", reference, REFERENCE_RGB, thickness=0.006)
+        self._reference = scene.add_line_segments("/reference", self._reference_segment(None), REFERENCE_RGB,
+                                                  thickness=0.006)
+        self._reference_from = None
         follow = self.server.gui.add_checkbox("Camera follows", initial_value=True)
         follow.on_update(lambda _: setattr(self, "follow", follow.value))
-        self._last_t = None
         self._thread = threading.Thread(target=self._run, name="viser-scene", daemon=True)
         self._thread.start()
+
+    @staticmethod
+    def _reference_segment(reset_pose: np.ndarray | None) -> np.ndarray:
+        """The straight line the odometry measures against: from the reset position along
+        the heading at reset."""
+        x, y, yaw = (0.0, 0.0, 0.0) if reset_pose is None else (reset_pose[0], reset_pose[1], reset_pose[5])
+        end = (x + REFERENCE_LENGTH_M * np.cos(yaw), y + REFERENCE_LENGTH_M * np.sin(yaw))
+        return np.array([[[x, y, FLOOR_Z_M], [end[0], end[1], FLOOR_Z_M]]], dtype=np.float32)
 
     def close(self) -> None:
         self._stop.set()
@@ -148,9 +156,11 @@ class RobotScene:
             position = s.pose[:3]
             self.root.position = position
             self.root.wxyz = tf.SO3.from_rpy_radians(*s.pose[3:]).wxyz
-            if self._last_t is not None and s.t < self._last_t:
-                self.trace.clear()  # a reset: start a new path
-            self._last_t = s.t
+            if s.reset_pose is not self._reference_from:
+                # A reset: start a new path and move the reference line to the new start.
+                self._reference_from = s.reset_pose
+                self._reference.points = self._reference_segment(s.reset_pose)
+                self.trace.clear()
             if self.trace.add(position[:2]):
                 self._trace_handle.points = self.trace.segments()
             if self.follow:

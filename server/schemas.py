@@ -164,6 +164,12 @@ class OdometryState(BaseModel):
     heading_change_deg: float
     """Positive = turned left."""
     arrived: bool
+    """Advanced the target distance (2 m, as in the paper) along the line."""
+    deviation_at_target_m: float | None = None
+    """Lateral deviation where the target distance was reached (the paper's measure)."""
+    fallen: bool = False
+    stalled: bool = False
+    """Stopped making progress before the target distance ("did not arrive")."""
 
 
 class CpgState(BaseModel):

@@ -79,6 +79,8 @@ class Snapshot:
     damage: dict[str, LegDamage | None]
     pose: np.ndarray | None
     odometry: dict[str, Any] | None
+    reset_pose: np.ndarray | None
+    """Pose at the last reset: the start of the straight reference line."""
     wall_time: float = field(default_factory=time.monotonic)
 
     def pose_model(self) -> Pose | None:
@@ -336,6 +338,9 @@ class RobotSession:
         for leg, mode in self.damage.items():
             self.robot.set_damage(leg, mode)
         self._odometry = Odometry()
+        if obs.pose is not None:
+            self._odometry.reset(obs.pose, obs.t)
+        self._reset_pose = None if obs.pose is None else np.array(obs.pose, dtype=float)
         self._held = standing_commands()
         self._publish(obs, self._held, np.zeros(len(LEGS), dtype=bool))
 
@@ -399,7 +404,11 @@ class RobotSession:
             joints = commands_to_joint_angles(commands)[:18]
         odometry = None
         if obs.pose is not None:
-            odometry = self._odometry.update(obs.pose)
+            self._odometry.update(obs.t, obs.pose)
+            o = self._odometry
+            odometry = {"distance_m": o.distance_m, "lateral_deviation_m": o.lateral_deviation_m,
+                        "heading_change_deg": o.heading_change_deg, "arrived": o.arrived,
+                        "deviation_at_target_m": o.deviation_at_target_m, "fallen": o.fallen, "stalled": o.stalled}
         self._latest = Snapshot(
             t=float(obs.t),
             step=int(self.ctrl.t),
@@ -417,6 +426,7 @@ class RobotSession:
             damage=dict(self.damage),
             pose=None if obs.pose is None else np.array(obs.pose, dtype=float),
             odometry=odometry,
+            reset_pose=self._reset_pose,
         )
         for tap in self._taps:
             tap(self._latest)

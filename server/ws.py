@@ -147,8 +147,13 @@ async def _handle(ws_text: str, session: RobotSession, authorized: bool) -> WsAc
     try:
         cmd = _commands.validate_json(ws_text)
     except ValidationError as e:
-        return WsError(cmd=_peek(ws_text, "cmd"), ref=_peek(ws_text, "ref"), status=422,
-                       detail=e.errors(include_url=False, include_context=False, include_input=False))
+        tag = _peek(ws_text, "cmd")
+        errors = e.errors(include_url=False, include_context=False, include_input=False)
+        for err in errors:
+            # The union puts the command's name first in loc; keep just the field.
+            if err["loc"][:1] == (tag,):
+                err["loc"] = err["loc"][1:]
+        return WsError(cmd=tag, ref=_peek(ws_text, "ref"), status=422, detail=errors)
     if not authorized:
         return WsError(cmd=cmd.cmd, ref=cmd.ref, status=401,
                        detail="this server needs its token: connect to /ws?token=<token>")

@@ -1,0 +1,203 @@
+"""REST and WebSocket API on the real app: real session loop, real PyBullet robot (issue 4)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from server.app import create_app
+from server.schemas import Frame, State
+from server.settings import Settings
+
+
+@pytest.fixture(scope="module")
+def client(tmp_path_factory):
+    settings = Settings(data_dir=tmp_path_factory.mktemp("data"), viser_port=None, speed=4.0)
+    with TestClient(create_app(settings)) as c:
+        yield c
+
+
+def wait_for(fetch, predicate, timeout_s=5.0):
+    """Poll ``fetch()`` until ``predicate(value)``; returns the last value."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        value = fetch()
+        if predicate(value) or time.monotonic() > deadline:
+            return value
+        time.sleep(0.02)
+
+
+def state(client) -> dict:
+    response = client.get("/api/state")
+    assert response.status_code == 200
+    return response.json()
+
+
+def test_health_config_and_state_follow_the_schema(client):
+    assert client.get("/api/health").json() == {"status": "ok", "backend": "sim", "connected": True}
+    config = client.get("/api/config").json()
+    assert config["backend"] == "sim" and config["viser_port"] is None and config["token_required"] is False
+    assert config["target_hz"] == 20.0 and config["speed"] == 4.0
+    s = State.model_validate(state(client))
+    assert [c.role.value for c in s.cpgs] == ["master", "client", "client"]
+    assert [c.legs for c in s.cpgs] == [["RF", "LF"], ["RM", "LM"], ["RH", "LH"]]
+    assert set(s.legs) == {"RF", "RM", "RH", "LF", "LM", "LH"}
+    assert s.loop.target_hz == 80.0
+
+
+def test_start_walks_and_pause_stops(client):
+    assert client.post("/api/start").json()["ok"] is True
+    s = wait_for(lambda: state(client), lambda s: s["step"] > 40)
+    assert s["running"] and s["step"] > 40 and s["t"] > 1.9
+    assert s["loop"]["rate_hz"] > 0 and s["loop"]["updates"] > 40
+    client.post("/api/pause")
+    paused = wait_for(lambda: state(client), lambda s: not s["running"])
+    time.sleep(0.2)
+    assert state(client)["step"] == paused["step"]
+
+
+def test_cpg_period_and_synchronisation_change_live(client):
+    r = client.patch("/api/cpgs/1", json={"period": 5, "synchronized": False})
+    assert r.status_code == 200, r.text
+    cpg = state(client)["cpgs"][1]
+    assert (cpg["period"], cpg["synchronized"], cpg["effective_period"]) == (5, False, 5)
+    r = client.patch("/api/cpgs/2", json={"period": None})
+    assert r.status_code == 200 and state(client)["cpgs"][2]["period"] is None  # chaos
+    assert client.patch("/api/cpgs/2", json={"synchronized": True}).status_code == 200
+    assert state(client)["cpgs"][2]["effective_period"] == state(client)["cpgs"][0]["period"]
+
+
+def test_cpg_errors_are_4xx_naming_what_is_wrong(client):
+    r = client.patch("/api/cpgs/0", json={"synchronized": True})
+    assert r.status_code == 409 and "master" in r.json()["detail"]
+    r = client.patch("/api/cpgs/7", json={"period": 4})
+    assert r.status_code == 404 and "CPG 7" in r.json()["detail"]
+    r = client.patch("/api/cpgs/1", json={"period": 11})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "period"]
+    r = client.patch("/api/cpgs/1", json={"period": "fast"})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "period"]
+    r = client.patch("/api/cpgs/1", json={"periode": 4})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "periode"]
+    assert client.patch("/api/cpgs/1", json={}).status_code == 422
+    assert client.patch("/api/cpgs/x", json={"period": 4}).status_code == 422
+    assert client.patch("/api/cpgs/1", content=b"\xff\xfe not json").status_code == 422
+
+
+def test_network_and_gait(client):
+    assert client.put("/api/network", json={"cpgs": 6}).status_code == 200
+    cpgs = state(client)["cpgs"]
+    assert [c["legs"] for c in cpgs] == [[leg] for leg in ("RF", "RM", "RH", "LF", "LM", "LH")]
+    r = client.put("/api/network", json={"cpgs": 2})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "cpgs"]
+    assert client.post("/api/gait", json={"gait": "tetrapod"}).status_code == 200
+    cpgs = state(client)["cpgs"]
+    assert {c["period"] for c in cpgs} == {5} and all(c["synchronized"] for c in cpgs[1:])
+    assert client.post("/api/gait", json={"gait": "gallop"}).status_code == 422
+    assert client.put("/api/network", json={"cpgs": 3}).status_code == 200
+    assert len(state(client)["cpgs"]) == 3
+
+
+def test_leg_damage_and_repair(client):
+    r = client.put("/api/legs/RH/damage", json={"mode": "lifted"})
+    assert r.status_code == 200, r.text
+    assert state(client)["legs"]["RH"]["damage"] == "lifted"
+    assert client.put("/api/legs/XX/damage", json={"mode": "lifted"}).status_code == 404
+    r = client.put("/api/legs/RH/damage", json={"mode": "broken"})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "mode"]
+    assert client.delete("/api/legs/RH/damage").status_code == 200
+    assert state(client)["legs"]["RH"]["damage"] is None
+    assert client.delete("/api/legs/rh/damage").status_code == 404
+
+
+def test_drive(client):
+    assert client.put("/api/drive", json={"direction": "left"}).status_code == 200
+    assert state(client)["drive"] == "left"
+    assert client.put("/api/drive", json={"direction": "up"}).status_code == 422
+    assert client.put("/api/drive", json={"direction": "forward"}).status_code == 200
+
+
+def test_estop_holds_posture_and_is_latched(client):
+    client.post("/api/start")
+    wait_for(lambda: state(client), lambda s: s["running"])
+    assert client.post("/api/estop").status_code == 200
+    held = state(client)
+    assert held["estop"] and not held["running"]
+    with client.websocket_connect("/ws") as ws:
+        frames = [ws.receive_json() for _ in range(5)]
+    # The motors hold one posture while the robot keeps being simulated.
+    assert all(f["estop"] for f in frames)
+    assert all(f["motors"] == frames[0]["motors"] for f in frames)
+    assert frames[-1]["t"] > frames[0]["t"]
+    r = client.post("/api/start")
+    assert r.status_code == 409 and "estop" in r.json()["detail"]
+    assert client.delete("/api/estop").status_code == 200
+    s = state(client)
+    assert not s["estop"] and not s["running"]
+    assert client.post("/api/start").status_code == 200
+
+
+def test_reset_returns_to_origin_and_keeps_settings(client):
+    client.patch("/api/cpgs/1", json={"period": 6, "synchronized": False})
+    client.put("/api/legs/LM/damage", json={"mode": "ctr_locked"})
+    client.post("/api/start")
+    wait_for(lambda: state(client), lambda s: s["t"] > 1.0)
+    assert client.post("/api/reset").status_code == 200
+    s = state(client)
+    assert s["t"] < 0.5
+    assert abs(s["pose"]["x"]) < 0.02 and abs(s["pose"]["y"]) < 0.02
+    assert abs(s["odometry"]["distance_m"]) < 0.02
+    assert (s["cpgs"][1]["period"], s["cpgs"][1]["synchronized"]) == (6, False)
+    assert s["legs"]["LM"]["damage"] == "ctr_locked"
+    client.delete("/api/legs/LM/damage")
+
+
+def test_ws_frames_follow_the_schema_and_commands_are_acked(client):
+    client.post("/api/start")
+    with client.websocket_connect("/ws") as ws:
+        frame = Frame.model_validate(ws.receive_json())
+        assert len(frame.motors) == 19 and len(frame.joints) == 18 and len(frame.swing) == 6
+        assert frame.joints_measured and frame.pose is not None
+        assert np.all(np.abs(frame.motors) <= 1.0)
+        ws.send_json({"cmd": "set_cpg", "id": 2, "period": 9, "synchronized": False, "ref": "a"})
+        ws.send_json({"cmd": "set_cpg", "id": 0, "synchronized": False, "ref": "b"})
+        ws.send_json({"cmd": "set_damage", "leg": "ZZ", "mode": "lifted", "ref": "c"})
+        ws.send_json({"cmd": "set_network", "cpgs": 4, "ref": "d"})
+        ws.send_text("not json")
+        replies, frames_after = [], []
+        while len(replies) < 5:
+            message = ws.receive_json()
+            (frames_after if message["type"] == "frame" else replies).append(message)
+        assert replies[0] == {"type": "ack", "cmd": "set_cpg", "ref": "a", "detail": "CPG 2: period 9, desynchronized"}
+        assert (replies[1]["type"], replies[1]["status"], replies[1]["ref"]) == ("error", 409, "b")
+        assert (replies[2]["status"], replies[2]["ref"]) == (404, "c")
+        assert (replies[3]["status"], replies[3]["detail"][0]["loc"]) == (422, ["cpgs"])
+        assert replies[4]["status"] == 422
+        frame = wait_for(ws.receive_json, lambda m: m["type"] == "frame" and m["cpgs"][2]["period"] == 9)
+        assert frame["cpgs"][2]["period"] == 9
+
+
+def test_an_update_that_raises_is_logged_and_the_loop_goes_on(client):
+    session = client.app.state.session
+    client.post("/api/start")
+    apply = session.robot.apply
+    calls = {"n": 0}
+
+    def flaky_apply(commands):
+        calls["n"] += 1
+        if calls["n"] == 1:
+            raise RuntimeError("injected fault")
+        return apply(commands)
+
+    errors = state(client)["loop"]["errors"]
+    session.robot.apply = flaky_apply
+    try:
+        s = wait_for(lambda: state(client), lambda s: calls["n"] > 5)
+    finally:
+        session.robot.apply = apply
+    assert s["loop"]["errors"] == errors + 1
+    step = s["step"]
+    assert wait_for(lambda: state(client), lambda s: s["step"] > step + 5)["step"] > step + 5
+    assert client.get("/api/health").json()["status"] == "ok"
