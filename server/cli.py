@@ -12,6 +12,7 @@ SUBCOMMAND_MODULES = (
     "server.figures",
     "server.serve",
     "server.backends.mboard_emulator",
+    "server.experiments.cli",
 )
 
 

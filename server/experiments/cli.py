@@ -1,0 +1,50 @@
+"""``hexapod-cpg experiment gaits|fig10|fig12|fig13|custom --trials 5 --seed S --out DIR``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from server.experiments.runner import EXPERIMENTS, run_experiment
+
+
+def register(subparsers) -> None:
+    parser = subparsers.add_parser(
+        "experiment", help="run one of the paper's experiments in the simulator",
+        description="\n".join(f"{k}: {v}" for k, v in EXPERIMENTS.items()),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("name", choices=list(EXPERIMENTS))
+    parser.add_argument("--trials", type=int, default=5, help="trials per condition (default 5)")
+    parser.add_argument("--seed", type=int, default=0, help="trial k uses seed S + k (default 0)")
+    parser.add_argument("--out", type=Path, default=Path("out"), help="output directory (default ./out)")
+    parser.add_argument("--workers", type=int, default=None, help="worker processes (default: CPU count)")
+    parser.add_argument("--distance", type=float, default=None, help="target distance, m (default 2.0)")
+    parser.add_argument("--max-time", type=float, default=None, help="time limit per trial, s (default 300)")
+    parser.add_argument("--settings", type=str, default=None, help="JSON settings for the custom experiment")
+    parser.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    overrides = {}
+    if args.distance is not None:
+        overrides["distance_m"] = args.distance
+    if args.max_time is not None:
+        overrides["max_time_s"] = args.max_time
+    try:
+        settings = json.loads(args.settings) if args.settings else None
+        result = run_experiment(
+            args.name, trials=args.trials, seed=args.seed, settings=settings, out_dir=args.out,
+            workers=args.workers, overrides=overrides or None,
+            progress=lambda done, total: print(f"\r{done}/{total} trials", end="", file=sys.stderr, flush=True),
+        )
+    except ValueError as exc:  # json.JSONDecodeError is a ValueError too
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(file=sys.stderr)
+    print(result.table_md)
+    for path in [result.csv, *result.figures]:
+        print(path)
+    return 0

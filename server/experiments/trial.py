@@ -1,0 +1,186 @@
+"""One walking trial: controller + simulator, no server (amosii.md §9; paper §IV).
+
+A trial warms the controller up offline until its CPGs, sawtooth and delay lines are
+periodic (amosii.md §10: the first τL updates the left legs have no signal, and the P = 4
+orbit needs about 800 updates to become exactly periodic), stands the seeded robot at the
+origin, lets it walk ``settle_s`` so the jump from standing into the gait is over, then
+measures its path against the tape line: the nominal +x direction through the point where
+the measurement starts. The robot's own heading error (the seeded perturbation) is part of
+what is measured, as it was on the paper's tape.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields
+
+import numpy as np
+
+from controller import DRIVES, LEGS, LocomotionController
+from controller.cpg import validate_period
+from server.backends.base import LegDamage
+from server.backends.sim import PerturbationSpec, SimRobot
+from server.trajectory import Odometry
+
+#: SimRobot keyword arguments a trial may override.
+SIM_OPTIONS = ("control_dt_s", "physics_dt_s", "friction", "servo_gain_per_s", "foot_stiffness_n_m", "foot_damping_n_s_m")
+
+
+@dataclass(frozen=True)
+class TrialSettings:
+    """What one trial runs. ``periods`` per CPG (None = chaos); ``synchronized`` per client
+    (CPG 1..n-1; a synchronized client follows the master whatever its own period);
+    ``damage`` maps legs to a :class:`LegDamage` mode."""
+
+    n_cpgs: int = 3
+    periods: tuple[int | None, ...] = (4, 4, 4)
+    synchronized: tuple[bool, ...] = (True, True)
+    damage: tuple[tuple[str, str], ...] = ()
+    distance_m: float = 2.0
+    max_time_s: float = 300.0
+    drive: str = "forward"
+    warmup_updates: int = 1200
+    settle_s: float = 2.0
+    perturbation: PerturbationSpec | None = PerturbationSpec()
+    sim: tuple[tuple[str, float], ...] = ()
+    path_every: int = 10
+    """Keep every n-th pose of the path (the measurement itself uses every update)."""
+
+    def __post_init__(self) -> None:
+        _check(self.n_cpgs in (1, 3, 6), "n_cpgs", "must be 1, 3 or 6")
+        _check(len(self.periods) == self.n_cpgs, "periods", f"needs {self.n_cpgs} values (one per CPG)")
+        for p in self.periods:
+            try:
+                validate_period(p)
+            except (ValueError, TypeError) as exc:
+                raise ValueError(f"periods: {exc}") from None
+        _check(len(self.synchronized) == self.n_cpgs - 1, "synchronized", f"needs {self.n_cpgs - 1} values (one per client)")
+        _check(all(isinstance(s, bool) for s in self.synchronized), "synchronized", "values must be true or false")
+        for leg, mode in self.damage:
+            _check(leg in LEGS, "damage", f"unknown leg {leg!r} (legs: {', '.join(LEGS)})")
+            _check(mode in {m.value for m in LegDamage}, "damage", f"unknown mode {mode!r} for {leg}")
+        for name in ("distance_m", "max_time_s"):
+            value = getattr(self, name)
+            _check(isinstance(value, (int, float)) and math.isfinite(value) and value > 0, name, "must be a positive number")
+        _check(self.drive in DRIVES, "drive", f"must be one of {', '.join(DRIVES)}")
+        _check(isinstance(self.warmup_updates, int) and self.warmup_updates >= 0, "warmup_updates", "must be >= 0")
+        _check(isinstance(self.settle_s, (int, float)) and self.settle_s >= 0, "settle_s", "must be >= 0")
+        for key, _ in self.sim:
+            _check(key in SIM_OPTIONS, "sim", f"unknown option {key!r} (options: {', '.join(SIM_OPTIONS)})")
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "TrialSettings":
+        """Settings from plain JSON-like values; ValueError naming the bad field."""
+        if not isinstance(data, dict):
+            raise ValueError("settings: must be an object")
+        known = {f.name for f in fields(cls)}
+        unknown = set(data) - known
+        if unknown:
+            raise ValueError(f"settings: unknown field(s) {', '.join(sorted(unknown))}")
+        kw = dict(data)
+        n = kw.get("n_cpgs", 3)
+        _check(isinstance(n, int) and not isinstance(n, bool), "n_cpgs", "must be 1, 3 or 6")
+        if "periods" in kw:
+            _check(isinstance(kw["periods"], (list, tuple)), "periods", "must be a list")
+            kw["periods"] = tuple(kw["periods"])
+        else:
+            kw["periods"] = (4,) * n
+        if "synchronized" in kw:
+            _check(isinstance(kw["synchronized"], (list, tuple)), "synchronized", "must be a list")
+            kw["synchronized"] = tuple(kw["synchronized"])
+        else:
+            kw["synchronized"] = (True,) * max(n - 1, 0)
+        if "damage" in kw:
+            damage = kw["damage"] or {}
+            _check(isinstance(damage, dict), "damage", "must be an object {leg: mode}")
+            kw["damage"] = tuple(sorted(damage.items()))
+        if "sim" in kw:
+            _check(isinstance(kw["sim"], dict), "sim", "must be an object")
+            kw["sim"] = tuple(sorted(kw["sim"].items()))
+        if "perturbation" in kw and kw["perturbation"] is not None:
+            _check(isinstance(kw["perturbation"], dict), "perturbation", "must be an object or null")
+            try:
+                kw["perturbation"] = PerturbationSpec(**kw["perturbation"])
+            except TypeError as exc:
+                raise ValueError(f"perturbation: {exc}") from None
+        return cls(**kw)
+
+    def to_dict(self) -> dict:
+        out = asdict(self)
+        out["periods"] = list(self.periods)
+        out["synchronized"] = list(self.synchronized)
+        out["damage"] = dict(self.damage)
+        out["sim"] = dict(self.sim)
+        return out
+
+
+def _check(ok: bool, name: str, message: str) -> None:
+    if not ok:
+        raise ValueError(f"{name}: {message}")
+
+
+@dataclass
+class TrialResult:
+    """What one trial measured (server.trajectory.PathResult plus the path)."""
+
+    seed: int
+    outcome: str
+    arrived: bool
+    lateral_deviation_m: float | None
+    distance_m: float
+    heading_change_deg: float
+    mean_speed_m_s: float
+    time_s: float
+    final_lateral_m: float
+    path: list[list[float]] = field(default_factory=list)
+    """[along, lateral] in m, in the tape frame (x along the line, y to its left)."""
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def build_controller(settings: TrialSettings) -> LocomotionController:
+    ctrl = LocomotionController(n_cpgs=settings.n_cpgs, period=settings.periods[0])
+    for i, period in enumerate(settings.periods):
+        ctrl.set_period(i, period)
+    for i, sync in enumerate(settings.synchronized, start=1):
+        ctrl.set_synchronized(i, sync)
+    ctrl.set_drive(settings.drive)
+    return ctrl
+
+
+def run_trial(settings: TrialSettings, seed: int) -> TrialResult:
+    """Run one seeded trial (see module doc); deterministic for (settings, seed)."""
+    ctrl = build_controller(settings)
+    for _ in range(settings.warmup_updates):
+        ctrl.step()
+    robot = SimRobot(seed=seed, perturbation=settings.perturbation, **dict(settings.sim))
+    try:
+        for leg, mode in settings.damage:
+            robot.set_damage(leg, LegDamage(mode))
+        obs = robot.reset(seed)
+        for _ in range(int(round(settings.settle_s / robot.control_dt_s))):
+            obs = robot.apply(ctrl.step())
+        odo = Odometry(settings.distance_m)
+        odo.reset(obs.pose, obs.t, heading_rad=0.0)
+        path = [[0.0, 0.0]]
+        t_end = obs.t + settings.max_time_s
+        k = 0
+        while not odo.finished and obs.t < t_end - 1e-9:
+            obs = robot.apply(ctrl.step())
+            odo.update(obs.t, obs.pose)
+            k += 1
+            if k % settings.path_every == 0 or odo.finished:
+                path.append([round(odo.distance_m, 4), round(odo.lateral_deviation_m, 4)])
+        res = odo.result(timed_out=not odo.finished)
+    finally:
+        robot.close()
+    return TrialResult(
+        seed=seed, outcome=res.outcome, arrived=res.arrived, lateral_deviation_m=res.lateral_deviation_m,
+        distance_m=res.distance_m, heading_change_deg=res.heading_change_deg, mean_speed_m_s=res.mean_speed_m_s,
+        time_s=res.time_s, final_lateral_m=res.final_lateral_m, path=path,
+    )
+
+
+def path_array(result: TrialResult) -> np.ndarray:
+    return np.asarray(result.path, dtype=float).reshape(-1, 2)
