@@ -404,3 +404,21 @@ def test_socket_url_and_tcp_link_drop():
     finally:
         robot.close()
         link.close()
+
+
+def test_idle_link_is_polled_so_connected_follows_the_cable(emulator):
+    """Paused (no apply): the board keeps its posture, but unplug/replug still show."""
+    board, link = emulator
+    robot = make_robot(link.url, watchdog_timeout_s=0.1)
+    try:
+        assert robot.reset().connected
+        frames = board.frames
+        assert wait_for(lambda: board.requests >= 3, 1.0)  # sensor polls only
+        assert board.frames == frames
+        link.unplug()
+        assert wait_for(lambda: not robot.connected, 1.0)
+        link.replug()
+        assert wait_for(lambda: robot.connected, 2.0)
+        assert board.frames == frames  # no motor frame sent while idle
+    finally:
+        robot.close()

@@ -15,6 +15,8 @@ posture once and stops streaming when ``apply`` has not been called for
 
 Faults (port vanished, read timeout, garbage or short replies) never raise out of ``apply``:
 the observation says ``connected=False`` and the port is reopened with exponential backoff.
+While nobody streams (before the first ``apply``, paused, after the watchdog) the watchdog
+thread polls the sensors alone, so :attr:`MBoardRobot.connected` stays true to the link.
 """
 
 from __future__ import annotations
@@ -106,6 +108,7 @@ class MBoardRobot:
         self._ramp_from = self._standing.copy()
         self._ramp_start = 0.0
         self._last_apply = time.monotonic()
+        self._last_exchange = time.monotonic()
         self._refusing = False
         self._backoff_s = retry_backoff_s[0]
         self._next_retry = 0.0
@@ -181,6 +184,7 @@ class MBoardRobot:
 
     @property
     def connected(self) -> bool:
+        """The board answered the last exchange (kept current while idle too)."""
         return self._connected
 
     def link_status(self) -> dict:
@@ -226,12 +230,17 @@ class MBoardRobot:
         alpha = min(1.0, (now - self._ramp_start) / self.start_ramp_s)
         return self._ramp_from + alpha * (target - self._ramp_from)
 
-    def _exchange(self, commands: np.ndarray) -> SensorReading | None:
-        """Write the motor frame and a sensor request, read the reply; None after a fault."""
+    def _exchange(self, commands: np.ndarray | None) -> SensorReading | None:
+        """Write the motor frame of ``commands`` (None: no frame, the board keeps its
+        posture) and a sensor request, read the reply; None after a fault."""
+        self._last_exchange = time.monotonic()
         try:
-            self._port.write(motor_frame(commands) + SENSOR_REQUEST)
-            self._board_posture = np.asarray(commands, dtype=float).copy()
-            self.counters["frames"] += 1
+            if commands is None:
+                self._port.write(SENSOR_REQUEST)
+            else:
+                self._port.write(motor_frame(commands) + SENSOR_REQUEST)
+                self._board_posture = np.asarray(commands, dtype=float).copy()
+                self.counters["frames"] += 1
             reading = self._read_reply()
         except (LinkFault, *LINK_ERRORS) as e:
             self._fault(e)
@@ -304,13 +313,19 @@ class MBoardRobot:
     def _watch(self) -> None:
         while not self._closed.wait(self.watchdog_timeout_s / 5):
             with self._lock:
-                if self._streaming and time.monotonic() - self._last_apply > self.watchdog_timeout_s:
+                now = time.monotonic()
+                if self._streaming and now - self._last_apply > self.watchdog_timeout_s:
                     self.counters["watchdog_stops"] += 1
                     log.warning("MBoard: no update for %.2f s; standing and stopping the stream",
                                 self.watchdog_timeout_s)
                     self._streaming = False
                     if self._port.is_open:
                         self._send_standing("watchdog")
+                elif not self._streaming and now - self._last_exchange > self.watchdog_timeout_s:
+                    # Not streaming (paused, stopped): poll the sensors only, so that
+                    # ``connected`` stays true to the link and a replugged board is found.
+                    if self._open_port(force=False):
+                        self._exchange(None)
 
     def _observation(self, reading: SensorReading | None) -> Observation:
         return Observation(
