@@ -1,0 +1,152 @@
+// Dashboard entry point: one telemetry connection, a short history of frames, and the panels
+// that draw them. Panels only read frames and send REST requests; none keeps its own truth.
+
+import { api, Telemetry } from "./api.js";
+import { PendingEdits } from "./model.js";
+import { FrameHistory } from "./history.js";
+import { CpgPanel } from "./cpgs.js";
+import { LegsPanel } from "./legs.js";
+import { RunControls } from "./run.js";
+import { LivePlots } from "./plots.js";
+import { ExperimentsView } from "./experiments.js";
+
+const $ = (id) => document.getElementById(id);
+
+function toast(message, kind = "info") {
+  const el = document.createElement("div");
+  el.className = `toast ${kind}`;
+  el.textContent = message;
+  $("toasts").append(el);
+  setTimeout(() => el.remove(), kind === "error" ? 6000 : 2500);
+}
+
+const pending = new PendingEdits();
+
+// Send one mutation; while it is in flight the control named by `key` keeps the user's choice.
+async function send(method, path, body, key) {
+  if (key) pending.hold(key);
+  try {
+    return await api(method, path, body);
+  } catch (err) {
+    toast(`${method} ${path}: ${err.message}`, "error");
+    throw err;
+  } finally {
+    if (key) pending.release(key);
+  }
+}
+
+// frame: the latest telemetry frame; state: the latest /api/state (drive, loop statistics,
+// CPG roles and legs, which frames do not carry); config: /api/config.
+const app = { api, send, toast, pending, history: new FrameHistory(), frame: null, state: null, config: null, health: null };
+
+const panels = [
+  new RunControls(app),
+  new CpgPanel(app),
+  new LegsPanel(app),
+  new LivePlots(app),
+];
+const experiments = new ExperimentsView(app);
+
+function showConnection() {
+  const el = $("connection");
+  const state = el.dataset.state;
+  const backend = app.config ? ` · ${app.config.backend}` : "";
+  const robot = app.frame && app.frame.connected === false ? " · robot not responding" : "";
+  el.querySelector(".label").textContent = {
+    connecting: "connecting…",
+    connected: `live${backend}${robot}`,
+    disconnected: "disconnected · reconnecting…",
+  }[state];
+}
+
+function setConnection(state) {
+  $("connection").dataset.state = state;
+  showConnection();
+  // After a (re)connect the server may be a new process: read its configuration again.
+  if (state === "connected") loadConfig();
+}
+
+async function loadConfig() {
+  try {
+    app.config = await api("GET", "/api/config");
+    app.openapi = await api("GET", "/openapi.json");
+  } catch {
+    return;
+  }
+  for (const p of [...panels, experiments]) if (p.onConfig) p.onConfig(app.config);
+  show3d(app.config.viser_port);
+  showConnection();
+}
+
+// The 3D view is the viser server's own page, on its own port of the same host.
+function show3d(port) {
+  const frame = $("viser"), link = $("viser-link");
+  $("viser-missing").hidden = port !== null;
+  link.hidden = port === null;
+  if (port === null) {
+    frame.removeAttribute("src");
+    return;
+  }
+  const url = `${location.protocol}//${location.hostname}:${port}/`;
+  if (frame.getAttribute("src") !== url) frame.src = url;
+  link.href = url;
+}
+
+// Drive, loop statistics and CPG roles change rarely and are not in frames.
+const STATE_POLL_MS = 500;
+async function pollState() {
+  if ($("connection").dataset.state === "connected") {
+    try { app.state = await api("GET", "/api/state"); } catch { /* shown by the connection indicator */ }
+  }
+  setTimeout(pollState, STATE_POLL_MS);
+}
+pollState();
+
+// Frames arrive at 20 Hz or more; draw at most once per animation frame.
+let drawQueued = false;
+function onFrame(frame) {
+  const previous = app.frame;
+  app.frame = frame;
+  app.history.push(frame);
+  if (previous && previous.connected !== frame.connected) showConnection();
+  if (!drawQueued) {
+    drawQueued = true;
+    requestAnimationFrame(() => {
+      drawQueued = false;
+      for (const p of panels) p.render(app.frame);
+    });
+  }
+}
+
+function onMessage(msg) {
+  if (msg && msg.type === "error") toast(`server: ${typeof msg.detail === "string" ? msg.detail : JSON.stringify(msg.detail)}`, "error");
+}
+
+const wsUrl = `${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws`;
+app.telemetry = new Telemetry(wsUrl, { onFrame, onMessage, onStatus: setConnection });
+
+// Tabs: arrow keys move between them (WAI-ARIA tabs pattern).
+const tabs = [$("tab-live"), $("tab-experiments")];
+function selectTab(tab) {
+  for (const t of tabs) {
+    const selected = t === tab;
+    t.setAttribute("aria-selected", String(selected));
+    t.tabIndex = selected ? 0 : -1;
+    $(t.getAttribute("aria-controls")).hidden = !selected;
+  }
+  if (tab.id === "tab-experiments") experiments.show();
+  else experiments.hide();
+  window.dispatchEvent(new Event("resize"));
+}
+for (const t of tabs) {
+  t.addEventListener("click", () => selectTab(t));
+  t.addEventListener("keydown", (e) => {
+    if (e.key !== "ArrowRight" && e.key !== "ArrowLeft") return;
+    const next = tabs[(tabs.indexOf(t) + (e.key === "ArrowRight" ? 1 : tabs.length - 1)) % tabs.length];
+    next.focus();
+    selectTab(next);
+  });
+}
+
+// For tests and the browser console: the page's live state, read-only by convention.
+window.dashboard = app;
