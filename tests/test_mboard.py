@@ -7,11 +7,15 @@ bytes and hand-made replies), and the board emulator on a pty or loopback TCP.
 from __future__ import annotations
 
 import concurrent.futures
+import json
 import logging
 import os
 import select
+import subprocess
+import sys
 import time
 import tty
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -21,7 +25,9 @@ from controller.layout import CTR, LEGS, N_MOTORS, TC, commands_to_joint_angles,
 from server.backends.base import LegDamage
 from server.backends.mboard import MBoardRobot, UnsupportedDamage
 from server.backends.mboard_emulator import BoardEmulator, EmulatorLink
-from server.backends.mboard_protocol import MOTOR_CHANNELS, motor_frame, sensor_reply
+from server.backends.mboard_protocol import MOTOR_CHANNELS, commands_from_channels, motor_frame, sensor_reply
+
+from live_server import REPO, LiveServer
 
 STANDING = standing_commands()
 #: A posture far from standing: TCs swung, CTrs part lifted.
@@ -422,3 +428,93 @@ def test_idle_link_is_polled_so_connected_follows_the_cable(emulator):
         assert board.frames == frames  # no motor frame sent while idle
     finally:
         robot.close()
+
+
+# --- end to end: emulator process + real server process ----------------------------------
+
+class EmulatorProcess:
+    """``hexapod-cpg mboard-emulator --link PATH`` in a subprocess, driven over its stdin."""
+
+    def __init__(self, link: Path):
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", "server.cli", "mboard-emulator", "--link", str(link)],
+            cwd=REPO, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1)
+        self.device = self._line_starting("device ").split()[1]
+
+    def _line_starting(self, prefix: str, timeout_s: float = 20.0) -> str:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if not select.select([self.process.stdout], [], [], deadline - time.monotonic())[0]:
+                break
+            line = self.process.stdout.readline()
+            if line.startswith(prefix):
+                return line
+            if not line:
+                break
+        raise RuntimeError(f"the emulator printed no {prefix!r} line")
+
+    def state(self) -> dict:
+        self.process.stdin.write("state\n")
+        return json.loads(self._line_starting("{"))
+
+    def pull_cable(self) -> None:
+        """SIGKILL: the board vanishes mid-stream, nothing is cleaned up."""
+        self.process.kill()
+        self.process.wait(5)
+
+    def quit(self) -> None:
+        if self.process.poll() is None:
+            self.process.stdin.write("quit\n")
+            self.process.stdin.flush()
+            self.process.wait(10)
+
+
+def test_server_on_the_emulator_survives_unplug_and_estops_and_stands_on_shutdown(tmp_path):
+    link = tmp_path / "ttyAMOS"
+    emulator = EmulatorProcess(link)
+    server = LiveServer(tmp_path, "--backend", "mboard", "--device", str(link))
+    try:
+        server.start()
+        with server.client() as api:
+            def health() -> dict:
+                return api.get("/api/health").json()
+
+            assert wait_for(lambda: health()["connected"], 5.0)
+            assert health() == {"status": "ok", "backend": "mboard", "connected": True}
+            assert api.post("/api/start").status_code == 200
+            first = emulator.state()
+            time.sleep(1.5)
+            walking = emulator.state()
+            assert walking["frames"] > first["frames"] + 10
+            assert walking["channels"] != first["channels"]
+
+            emulator.pull_cable()
+            assert wait_for(lambda: not health()["connected"], 3.0)
+            assert health()["status"] == "degraded"
+            assert api.get("/api/state").json()["connected"] is False
+            time.sleep(1.0)
+            assert server.process.poll() is None and not health()["connected"]
+
+            emulator = EmulatorProcess(link)  # plugged back in
+            assert wait_for(lambda: health()["connected"], 5.0)
+            resumed = emulator.state()
+            time.sleep(1.0)
+            later = emulator.state()
+            assert later["frames"] > resumed["frames"] + 5 and later["channels"] != resumed["channels"]
+
+            refused = api.put("/api/legs/RH/damage", json={"mode": "unpowered"})
+            assert refused.status_code == 409 and "unpowered" in refused.text
+
+            assert api.post("/api/estop").status_code == 200
+            time.sleep(0.3)
+            held = emulator.state()
+            time.sleep(0.5)
+            still = emulator.state()
+            assert still["frames"] > held["frames"]  # still streaming ...
+            assert still["channels"] == held["channels"]  # ... the same posture
+        assert server.stop() == 0
+        stood = emulator.state()
+        assert np.allclose(commands_from_channels(bytes(stood["channels"])), STANDING, atol=0.01)
+    finally:
+        server.kill()
+        emulator.quit()

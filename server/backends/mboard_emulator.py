@@ -19,6 +19,7 @@ import json
 import os
 import queue
 import select
+import signal
 import socket
 import sys
 import threading
@@ -372,6 +373,8 @@ def handle_command(link: EmulatorLink, line: str) -> str | None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # SIGTERM (kill, a test's teardown) unwinds like Ctrl-C, so the symlink is removed.
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     board = BoardEmulator(seed=args.seed)
     link = EmulatorLink(board, tcp_port=args.tcp, link_path=args.link)
     print(f"device {link.start()}", flush=True)
