@@ -43,6 +43,8 @@ class TrialSettings:
     settle_s: float = 2.0
     perturbation: PerturbationSpec | None = PerturbationSpec()
     sim: tuple[tuple[str, float], ...] = ()
+    tau_l: int | None = None
+    """Contralateral delay τL (updates) for the controller; None = the controller's default (90)."""
     path_every: int = 10
     """Keep every n-th pose of the path (the measurement itself uses every update)."""
 
@@ -65,6 +67,7 @@ class TrialSettings:
         _check(self.drive in DRIVES, "drive", f"must be one of {', '.join(DRIVES)}")
         _check(isinstance(self.warmup_updates, int) and self.warmup_updates >= 0, "warmup_updates", "must be >= 0")
         _check(isinstance(self.settle_s, (int, float)) and self.settle_s >= 0, "settle_s", "must be >= 0")
+        _check(self.tau_l is None or (isinstance(self.tau_l, int) and self.tau_l >= 0), "tau_l", "must be null or an integer >= 0")
         for key, _ in self.sim:
             _check(key in SIM_OPTIONS, "sim", f"unknown option {key!r} (options: {', '.join(SIM_OPTIONS)})")
 
@@ -140,7 +143,8 @@ class TrialResult:
 
 
 def build_controller(settings: TrialSettings) -> LocomotionController:
-    ctrl = LocomotionController(n_cpgs=settings.n_cpgs, period=settings.periods[0])
+    extra = {} if settings.tau_l is None else {"tau_l": settings.tau_l}
+    ctrl = LocomotionController(n_cpgs=settings.n_cpgs, period=settings.periods[0], **extra)
     for i, period in enumerate(settings.periods):
         ctrl.set_period(i, period)
     for i, sync in enumerate(settings.synchronized, start=1):
