@@ -382,6 +382,8 @@ class ExperimentInfo(BaseModel):
     """run_experiment(...).to_dict() without figure paths: trials, summary, table_md."""
     figures: list[str]
     """URLs under /api/experiments/{id}/figures/."""
+    trials_csv: str | None = None
+    """URL of every trial as CSV, once done."""
 
 
 class ExperimentCreated(BaseModel):

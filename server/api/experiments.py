@@ -29,6 +29,28 @@ log = logging.getLogger(__name__)
 router = APIRouter(prefix="/api/experiments", tags=["experiments"])
 
 
+#: Jobs waiting or running at most; more is refused (409) rather than queued for hours.
+MAX_PENDING = 8
+
+
+def experiment_arguments(name: str, settings: dict[str, Any]) -> dict[str, Any]:
+    """``custom`` takes its trial settings; the paper's experiments take overrides that
+    apply to every condition (e.g. ``distance_m``)."""
+    if name == "custom":
+        return {"settings": settings}
+    return {"overrides": settings or None}
+
+
+def validate_settings(name: str, settings: dict[str, Any]) -> None:
+    """Refuse bad settings now (422) instead of in the job; raises ValueError naming the field."""
+    from server.experiments import conditions_for
+
+    try:
+        conditions_for(name, **experiment_arguments(name, settings))
+    except TypeError as e:  # an override that is no trial setting
+        raise ValueError(f"settings: {e}") from None
+
+
 def _job_main(name: str, trials: int, seed: int, settings: dict, out_dir: str, workers: int | None,
               messages: multiprocessing.Queue) -> None:
     """Entry point of a job process."""
@@ -36,8 +58,9 @@ def _job_main(name: str, trials: int, seed: int, settings: dict, out_dir: str, w
     try:
         from server.experiments import run_experiment
 
-        result = run_experiment(name, trials=trials, seed=seed, settings=settings or None, out_dir=Path(out_dir),
-                                workers=workers, progress=lambda done, total: messages.put(("progress", done / max(total, 1))))
+        result = run_experiment(name, trials=trials, seed=seed, out_dir=Path(out_dir), workers=workers,
+                                progress=lambda done, total: messages.put(("progress", done / max(total, 1))),
+                                **experiment_arguments(name, settings))
         messages.put(("done", result.to_dict()))
     except BaseException:  # noqa: BLE001 - report every failure to the server
         messages.put(("failed", traceback.format_exc(limit=5)))
@@ -58,6 +81,9 @@ class ExperimentRunner:
     def out_dir(self, job_id: str) -> Path:
         return self.storage.data_dir / "experiments" / job_id
 
+    def pending(self) -> int:
+        return sum(job["status"] in (JobStatus.QUEUED.value, JobStatus.RUNNING.value) for job in self.storage.experiments())
+
     def submit(self, body: ExperimentCreate) -> str:
         job_id = self.storage.create_experiment(body.name.value, body.trials, body.seed, body.all_settings())
         self._jobs.put(job_id)
@@ -71,9 +97,12 @@ class ExperimentRunner:
             try:
                 os.killpg(process.pid, signal.SIGTERM)
             except ProcessLookupError:
-                pass
+                process.terminate()  # it has not made its own group yet: it has no workers either
             process.join(5.0)
-        self._thread.join(10.0)
+            if process.is_alive():
+                process.kill()
+                process.join(2.0)
+        self._thread.join(5.0)
 
     def _run(self) -> None:
         while (job_id := self._jobs.get()) is not None:
@@ -118,13 +147,16 @@ class ExperimentRunner:
         else:
             result = dict(outcome[1])
             figures = [Path(p).name for p in result.pop("figures", [])]
+            if result.get("csv"):
+                result["csv"] = Path(result["csv"]).name
             self.storage.update_experiment(job_id, status=JobStatus.DONE, progress=1.0, result=result,
                                            figures=figures, finished=time.time())
 
 
 def _info(job: dict[str, Any]) -> ExperimentInfo:
     urls = [f"/api/experiments/{job['id']}/figures/{name}" for name in job["figures"]]
-    return ExperimentInfo(**{**job, "figures": urls})
+    csv = f"/api/experiments/{job['id']}/trials.csv" if (job["result"] or {}).get("csv") else None
+    return ExperimentInfo(**{**job, "figures": urls, "trials_csv": csv})
 
 
 def _runner(request: Request) -> ExperimentRunner:
@@ -134,6 +166,12 @@ def _runner(request: Request) -> ExperimentRunner:
 @router.post("", status_code=202, response_model=ExperimentCreated, dependencies=[Depends(require_token)])
 def create(body: ExperimentCreate, runner: ExperimentRunner = Depends(_runner)) -> ExperimentCreated:
     """Queue a headless experiment (fig10, fig12, fig13, gaits or custom); returns its id at once."""
+    try:
+        validate_settings(body.name.value, body.all_settings())
+    except ValueError as e:
+        raise HTTPException(422, [{"loc": ["body", "settings"], "msg": str(e), "type": "value_error"}]) from None
+    if runner.pending() >= MAX_PENDING:
+        raise HTTPException(409, f"{MAX_PENDING} experiments are already queued or running; wait for one to finish")
     job_id = runner.submit(body)
     return ExperimentCreated(id=job_id, url=f"/api/experiments/{job_id}")
 
@@ -153,6 +191,15 @@ def _job(runner: ExperimentRunner, job_id: str) -> dict[str, Any]:
 @router.get("/{job_id}", response_model=ExperimentInfo, responses={404: {"description": "no such experiment"}})
 def get_one(job_id: str, runner: ExperimentRunner = Depends(_runner)) -> ExperimentInfo:
     return _info(_job(runner, job_id))
+
+
+@router.get("/{job_id}/trials.csv", response_class=FileResponse, responses={404: {"description": "no CSV (yet)"}})
+def trials_csv(job_id: str, runner: ExperimentRunner = Depends(_runner)) -> FileResponse:
+    """Every trial of a finished job as CSV."""
+    result = _job(runner, job_id)["result"] or {}
+    if not result.get("csv"):
+        raise HTTPException(404, f"experiment {job_id!r} has no trials CSV (yet)")
+    return FileResponse(runner.out_dir(job_id) / result["csv"], media_type="text/csv")
 
 
 @router.get("/{job_id}/figures/{name}", response_class=FileResponse, responses={404: {"description": "no such figure"}})
