@@ -66,7 +66,7 @@ COLOURS = {
 
 
 def _f(x: float) -> str:
-    return f"{x:.6g}"
+    return f"{x:.10g}"
 
 
 def _vec(*xs: float) -> str:
