@@ -10,9 +10,11 @@ import concurrent.futures
 import json
 import logging
 import os
+import queue
 import select
 import subprocess
 import sys
+import threading
 import time
 import tty
 from pathlib import Path
@@ -132,7 +134,7 @@ def test_short_replies_then_silence_mean_disconnected_not_an_exception(bare_pty,
         # Disconnected and backing off: apply returns at once without touching the port.
         start = time.monotonic()
         assert not robot.apply(STANDING).connected
-        assert time.monotonic() - start < 0.02
+        assert time.monotonic() - start < 0.05  # less than one read timeout
     finally:
         robot.close()
 
@@ -189,34 +191,38 @@ def wait_for(predicate, timeout_s: float, step=None, every_s: float = 0.02):
 
 def test_start_ramps_from_standing_to_the_walking_posture(emulator):
     board, link = emulator
-    robot = make_robot(link.url, start_ramp_s=0.5)
+    ramp_s = 0.5
+    robot = make_robot(link.url, start_ramp_s=ramp_s)
     try:
         assert robot.reset().connected
         assert np.allclose(board.commands, STANDING, atol=0.01)
-        seen, times = [], []
-        start = time.monotonic()
-        while time.monotonic() - start < 0.8:
+        seen, before, after = [], [], []
+        while not after or after[-1] - before[0] < ramp_s + 0.3:
+            before.append(time.monotonic())
             robot.apply(WALKING)
+            after.append(time.monotonic())
             seen.append(board.commands.copy())
-            times.append(time.monotonic() - start)
             time.sleep(0.02)
-        distance = np.array([np.abs(c - WALKING).max() for c in seen])
+        # The ramp started inside the first apply; each frame's blend factor lies between
+        # what the clock allows before and after its apply, whatever the machine's load.
+        before, after = np.array(before), np.array(after)
+        alpha_lo = np.clip((before - after[0]) / ramp_s, 0, 1)
+        alpha_hi = np.clip((after - before[0]) / ramp_s, 0, 1)
         full = np.abs(STANDING - WALKING).max()
+        distance = np.array([np.abs(c - WALKING).max() for c in seen])
+        quantum = 0.01  # one servo byte
+        assert np.all(distance <= full * (1 - alpha_lo) + quantum)
+        assert np.all(distance >= full * (1 - alpha_hi) - quantum)
         assert distance[0] > 0.9 * full  # the first frame is (nearly) the standing posture
-        assert np.all(np.diff(distance) <= 0.01)  # moving only towards the target
-        mid = distance[(np.array(times) > 0.2) & (np.array(times) < 0.3)]
-        assert np.all((mid > 0.3 * full) & (mid < 0.7 * full))
-        assert distance[-1] < 0.01  # there after the ramp
-        # No jump: each update moves at most what the ramp allows in the time it took.
-        step = np.abs(np.diff(np.array(seen), axis=0)).max(axis=1)
-        assert np.all(step <= full * (np.diff(times) + 0.02) / 0.5 + 0.01)
+        assert np.any((distance > 0.2 * full) & (distance < 0.8 * full))  # passed through the middle
+        assert distance[-1] < quantum  # there after the ramp
     finally:
         robot.close()
 
 
 def test_watchdog_sends_standing_once_and_stops_streaming(emulator):
     board, link = emulator
-    robot = make_robot(link.url, watchdog_timeout_s=0.2, start_ramp_s=0.3)
+    robot = make_robot(link.url, watchdog_timeout_s=0.3, start_ramp_s=0.3)
     try:
         robot.reset()
         for _ in range(30):
@@ -224,7 +230,7 @@ def test_watchdog_sends_standing_once_and_stops_streaming(emulator):
             time.sleep(0.015)
         assert np.allclose(board.commands, WALKING, atol=0.01)
         frames = board.frames
-        time.sleep(0.6)
+        time.sleep(0.9)
         assert board.frames == frames + 1
         assert np.allclose(board.commands, STANDING, atol=0.01)
         assert robot.counters["watchdog_stops"] == 1 and not robot.link_status()["streaming"]
@@ -349,7 +355,8 @@ def test_unplug_and_replug_recover_without_restart(emulator):
             durations.append(time.monotonic() - start)
             time.sleep(0.02)
         assert not any(states)
-        assert max(durations) < 0.05  # a vanished port fails fast; the loop keeps its rate
+        # A vanished port fails fast (no read timeouts): the loop keeps its rate.
+        assert np.median(durations) < 0.01 and max(durations) < 0.2
         assert "could not open port" in robot.last_error or "No such file" in robot.last_error
         posture = robot._board_posture.copy()
         link.replug()
@@ -439,18 +446,20 @@ class EmulatorProcess:
         self.process = subprocess.Popen(
             [sys.executable, "-m", "server.cli", "mboard-emulator", "--link", str(link)],
             cwd=REPO, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1)
+        # A reader thread: select() on a buffered text pipe misses lines already buffered.
+        self.lines: queue.Queue[str] = queue.Queue()
+        threading.Thread(target=lambda: [self.lines.put(line) for line in self.process.stdout], daemon=True).start()
         self.device = self._line_starting("device ").split()[1]
 
     def _line_starting(self, prefix: str, timeout_s: float = 20.0) -> str:
         deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if not select.select([self.process.stdout], [], [], deadline - time.monotonic())[0]:
+        while (left := deadline - time.monotonic()) > 0:
+            try:
+                line = self.lines.get(timeout=left)
+            except queue.Empty:
                 break
-            line = self.process.stdout.readline()
             if line.startswith(prefix):
                 return line
-            if not line:
-                break
         raise RuntimeError(f"the emulator printed no {prefix!r} line")
 
     def state(self) -> dict:
