@@ -13,7 +13,9 @@ from pathlib import Path
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
+from fastapi.exception_handlers import http_exception_handler
 from fastapi.responses import JSONResponse
+from starlette.exceptions import HTTPException as StarletteHTTPException
 from fastapi.staticfiles import StaticFiles
 
 from server.api import ROUTERS
@@ -74,6 +76,14 @@ def create_app(settings: Settings) -> FastAPI:
         # 422 naming the field: loc says where, msg what is wrong; the raw input is not echoed.
         errors = [{"loc": list(e["loc"]), "msg": e["msg"], "type": e["type"]} for e in exc.errors()]
         return JSONResponse(status_code=422, content={"detail": errors})
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http(request: Request, exc: StarletteHTTPException):
+        if exc.status_code == 400:
+            # A body that cannot even be parsed: still a 422 naming where the problem is.
+            return JSONResponse(status_code=422, content={"detail": [{"loc": ["body"], "msg": str(exc.detail),
+                                                                      "type": "body_invalid"}]})
+        return await http_exception_handler(request, exc)
 
     for router in ROUTERS:
         app.include_router(router)

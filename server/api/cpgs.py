@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Depends
 
-from server.api.deps import get_session, require_token, run_command
+from server.api.deps import MUTATION_RESPONSES, get_session, require_token, run_command
 from server.schemas import Ack, CpgPatch, CpgState
 from server.session import RobotSession
 
@@ -17,7 +17,8 @@ def list_cpgs(session: RobotSession = Depends(get_session)) -> list[CpgState]:
 
 
 @router.patch("/{cpg_id}", response_model=Ack, dependencies=[Depends(require_token)],
-              responses={404: {"description": "no such CPG"}, 409: {"description": "synchronized on the master"}})
+              responses={**MUTATION_RESPONSES, 404: {"description": "no such CPG"},
+                         409: {"description": "synchronized on the master"}})
 async def patch_cpg(cpg_id: int, body: CpgPatch, session: RobotSession = Depends(get_session)) -> Ack:
     """Change a CPG's period (null = chaos) and/or a client's synchronisation."""
     command = session.cmd_set_cpg(cpg_id, body.period, body.sets_period, body.synchronized)

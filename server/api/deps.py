@@ -14,6 +14,9 @@ from server.session import CommandError, RobotSession
 #: How long a request waits for the loop thread to apply its command.
 COMMAND_TIMEOUT_S = 5.0
 
+#: OpenAPI responses of every mutation.
+MUTATION_RESPONSES = {401: {"description": "the server has a token and the request does not carry it"}}
+
 _bearer = HTTPBearer(auto_error=False, description="The server's --token, when it has one.")
 
 

@@ -21,7 +21,7 @@ from typing import Any
 from fastapi import APIRouter, Depends, HTTPException, Request
 from fastapi.responses import FileResponse
 
-from server.api.deps import require_token
+from server.api.deps import MUTATION_RESPONSES, require_token
 from server.schemas import ExperimentCreate, ExperimentCreated, ExperimentInfo, JobStatus
 from server.storage import Storage
 
@@ -163,7 +163,8 @@ def _runner(request: Request) -> ExperimentRunner:
     return request.app.state.experiments
 
 
-@router.post("", status_code=202, response_model=ExperimentCreated, dependencies=[Depends(require_token)])
+@router.post("", status_code=202, response_model=ExperimentCreated, dependencies=[Depends(require_token)],
+             responses={**MUTATION_RESPONSES, 409: {"description": "too many jobs pending"}})
 def create(body: ExperimentCreate, runner: ExperimentRunner = Depends(_runner)) -> ExperimentCreated:
     """Queue a headless experiment (fig10, fig12, fig13, gaits or custom); returns its id at once."""
     try:

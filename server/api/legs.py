@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Depends
 
-from server.api.deps import get_session, require_token, run_command
+from server.api.deps import MUTATION_RESPONSES, get_session, require_token, run_command
 from server.schemas import Ack, DamagePut
 from server.session import RobotSession
 
 router = APIRouter(prefix="/api/legs", tags=["legs"])
 
-_RESPONSES = {404: {"description": "unknown leg"}}
+_RESPONSES = {**MUTATION_RESPONSES, 404: {"description": "unknown leg"}}
 
 
 @router.put("/{leg}/damage", response_model=Ack, dependencies=[Depends(require_token)], responses=_RESPONSES)

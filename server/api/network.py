@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Depends
 
-from server.api.deps import get_session, require_token, run_command
+from server.api.deps import MUTATION_RESPONSES, get_session, require_token, run_command
 from server.schemas import Ack, NetworkPut
 from server.session import RobotSession
 
 router = APIRouter(prefix="/api", tags=["network"])
 
 
-@router.put("/network", response_model=Ack, dependencies=[Depends(require_token)])
+@router.put("/network", response_model=Ack, dependencies=[Depends(require_token)], responses=MUTATION_RESPONSES)
 async def put_network(body: NetworkPut, session: RobotSession = Depends(get_session)) -> Ack:
     return Ack(detail=await run_command(session, session.cmd_set_network(body.cpgs)))

@@ -7,7 +7,7 @@ from typing import Any
 from fastapi import APIRouter, Depends, HTTPException, Request
 from fastapi.responses import StreamingResponse
 
-from server.api.deps import require_token
+from server.api.deps import MUTATION_RESPONSES, require_token
 from server.schemas import RecordingCreate, RecordingInfo
 from server.storage import Recorder
 
@@ -29,7 +29,8 @@ def _get(recorder: Recorder, rec_id: str) -> dict[str, Any]:
     return rec
 
 
-@router.post("", status_code=201, response_model=RecordingInfo, dependencies=[Depends(require_token)])
+@router.post("", status_code=201, response_model=RecordingInfo, dependencies=[Depends(require_token)],
+             responses=MUTATION_RESPONSES)
 def start(body: RecordingCreate | None = None, recorder: Recorder = Depends(_recorder)) -> RecordingInfo:
     """Start recording every controller update (optionally for ``max_duration_s`` of robot time)."""
     body = body or RecordingCreate()
@@ -54,7 +55,7 @@ def get_one(rec_id: str, recorder: Recorder = Depends(_recorder)) -> RecordingIn
 
 
 @router.delete("/{rec_id}", response_model=RecordingInfo, dependencies=[Depends(require_token)],
-               responses={404: {"description": "no such recording"}})
+               responses={**MUTATION_RESPONSES, 404: {"description": "no such recording"}})
 def stop(rec_id: str, recorder: Recorder = Depends(_recorder)) -> RecordingInfo:
     """Stop a recording; everything recorded so far is committed and stays downloadable."""
     _get(recorder, rec_id)

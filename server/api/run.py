@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Depends
 
-from server.api.deps import get_session, require_token, run_command
+from server.api.deps import MUTATION_RESPONSES, get_session, require_token, run_command
 from server.schemas import Ack
 from server.session import RobotSession
 
-router = APIRouter(prefix="/api", tags=["run"], dependencies=[Depends(require_token)])
+router = APIRouter(prefix="/api", tags=["run"], dependencies=[Depends(require_token)],
+                   responses=MUTATION_RESPONSES)
 
 
 @router.post("/start", response_model=Ack, responses={409: {"description": "e-stop latched"}})
