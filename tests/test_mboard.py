@@ -30,6 +30,7 @@ from server.backends.mboard_emulator import BoardEmulator, EmulatorLink
 from server.backends.mboard_protocol import MOTOR_CHANNELS, commands_from_channels, motor_frame, sensor_reply
 
 from live_server import REPO, LiveServer
+from test_mboard_protocol import SPEC_AT_MINUS_ONE, SPEC_CHANNEL
 
 STANDING = standing_commands()
 #: A posture far from standing: TCs swung, CTrs part lifted.
@@ -101,6 +102,15 @@ def test_apply_writes_the_exact_frame_and_request_then_parses_the_reply(bare_pty
         assert obs.sensors["current_raw"] == 77.0 and obs.sensors["current"] == pytest.approx(77 / 255)
         assert obs.pose is None and obs.joints_measured is False
         assert np.allclose(obs.joints, commands_to_joint_angles(np.clip(u, -1, 1))[:18])
+        # All at -1, on the wire: every motor's min byte on its channel, 128 elsewhere (§8).
+        pending = pool.submit(robot.apply, np.full(N_MOTORS, -1.0))
+        wire = read_exact(master, 36)
+        os.write(master, reply_with({}))
+        assert pending.result(2).connected
+        expected = [128] * 32
+        for motor, channel in SPEC_CHANNEL.items():
+            expected[channel - 1] = SPEC_AT_MINUS_ONE[motor]
+        assert wire == bytes([0x01, *expected, 0x00, 0x02, 0x00])
     finally:
         robot.close()
 
