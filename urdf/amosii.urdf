@@ -60,9 +60,8 @@
   <link name="tibia_RF">
     <inertial><origin xyz="0 -0.05 0" rpy="0 0 0"/><mass value="0.141"/><inertia ixx="0.00012345725" iyy="1.19145e-05" izz="0.00012345725" ixy="0" ixz="0" iyz="0"/></inertial>
     <visual><origin xyz="0 -0.05 0" rpy="1.570796327 0 0"/><geometry><cylinder radius="0.013" length="0.1"/></geometry><material name="tibia"><color rgba="0.8 0.8 0.8 1"/></material></visual>
-    <collision><origin xyz="0 -0.05 0" rpy="1.570796327 0 0"/><geometry><cylinder radius="0.013" length="0.1"/></geometry></collision>
+    <collision><origin xyz="0 -0.0425 0" rpy="1.570796327 0 0"/><geometry><cylinder radius="0.013" length="0.085"/></geometry></collision>
     <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.013"/></geometry></collision>
-    <collision><origin xyz="0 -0.1 0" rpy="0 0 0"/><geometry><sphere radius="0.013"/></geometry></collision>
   </link>
   <joint name="FR0" type="revolute">
     <parent link="femur_RF"/><child link="tibia_RF"/>
@@ -122,9 +121,8 @@
   <link name="tibia_RM">
     <inertial><origin xyz="0 -0.05 0" rpy="0 0 0"/><mass value="0.141"/><inertia ixx="0.00012345725" iyy="1.19145e-05" izz="0.00012345725" ixy="0" ixz="0" iyz="0"/></inertial>
     <visual><origin xyz="0 -0.05 0" rpy="1.570796327 0 0"/><geometry><cylinder radius="0.013" length="0.1"/></geometry><material name="tibia"><color rgba="0.8 0.8 0.8 1"/></material></visual>
-    <collision><origin xyz="0 -0.05 0" rpy="1.570796327 0 0"/><geometry><cylinder radius="0.013" length="0.1"/></geometry></collision>
+    <collision><origin xyz="0 -0.0425 0" rpy="1.570796327 0 0"/><geometry><cylinder radius="0.013" length="0.085"/></geometry></collision>
     <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.013"/></geometry></collision>
-    <collision><origin xyz="0 -0.1 0" rpy="0 0 0"/><geometry><sphere radius="0.013"/></geometry></collision>
   </link>
   <joint name="FR1" type="revolute">
     <parent link="femur_RM"/><child link="tibia_RM"/>
@@ -184,9 +182,8 @@
   <link name="tibia_RH">
     <inertial><origin xyz="0 -0.05 0" rpy="0 0 0"/><mass value="0.141"/><inertia ixx="0.00012345725" iyy="1.19145e-05" izz="0.00012345725" ixy="0" ixz="0" iyz="0"/></inertial>
     <visual><origin xyz="0 -0.05 0" rpy="1.570796327 0 0"/><geometry><cylinder radius="0.013" length="0.1"/></geometry><material name="tibia"><color rgba="0.8 0.8 0.8 1"/></material></visual>
-    <collision><origin xyz="0 -0.05 0" rpy="1.570796327 0 0"/><geometry><cylinder radius="0.013" length="0.1"/></geometry></collision>
+    <collision><origin xyz="0 -0.0425 0" rpy="1.570796327 0 0"/><geometry><cylinder radius="0.013" length="0.085"/></geometry></collision>
     <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.013"/></geometry></collision>
-    <collision><origin xyz="0 -0.1 0" rpy="0 0 0"/><geometry><sphere radius="0.013"/></geometry></collision>
   </link>
   <joint name="FR2" type="revolute">
     <parent link="femur_RH"/><child link="tibia_RH"/>
@@ -246,9 +243,8 @@
   <link name="tibia_LF">
     <inertial><origin xyz="0 0.05 0" rpy="0 0 0"/><mass value="0.141"/><inertia ixx="0.00012345725" iyy="1.19145e-05" izz="0.00012345725" ixy="0" ixz="0" iyz="0"/></inertial>
     <visual><origin xyz="0 0.05 0" rpy="1.570796327 0 0"/><geometry><cylinder radius="0.013" length="0.1"/></geometry><material name="tibia"><color rgba="0.8 0.8 0.8 1"/></material></visual>
-    <collision><origin xyz="0 0.05 0" rpy="1.570796327 0 0"/><geometry><cylinder radius="0.013" length="0.1"/></geometry></collision>
+    <collision><origin xyz="0 0.0425 0" rpy="1.570796327 0 0"/><geometry><cylinder radius="0.013" length="0.085"/></geometry></collision>
     <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.013"/></geometry></collision>
-    <collision><origin xyz="0 0.1 0" rpy="0 0 0"/><geometry><sphere radius="0.013"/></geometry></collision>
   </link>
   <joint name="FL0" type="revolute">
     <parent link="femur_LF"/><child link="tibia_LF"/>
@@ -308,9 +304,8 @@
   <link name="tibia_LM">
     <inertial><origin xyz="0 0.05 0" rpy="0 0 0"/><mass value="0.141"/><inertia ixx="0.00012345725" iyy="1.19145e-05" izz="0.00012345725" ixy="0" ixz="0" iyz="0"/></inertial>
     <visual><origin xyz="0 0.05 0" rpy="1.570796327 0 0"/><geometry><cylinder radius="0.013" length="0.1"/></geometry><material name="tibia"><color rgba="0.8 0.8 0.8 1"/></material></visual>
-    <collision><origin xyz="0 0.05 0" rpy="1.570796327 0 0"/><geometry><cylinder radius="0.013" length="0.1"/></geometry></collision>
+    <collision><origin xyz="0 0.0425 0" rpy="1.570796327 0 0"/><geometry><cylinder radius="0.013" length="0.085"/></geometry></collision>
     <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.013"/></geometry></collision>
-    <collision><origin xyz="0 0.1 0" rpy="0 0 0"/><geometry><sphere radius="0.013"/></geometry></collision>
   </link>
   <joint name="FL1" type="revolute">
     <parent link="femur_LM"/><child link="tibia_LM"/>
@@ -370,9 +365,8 @@
   <link name="tibia_LH">
     <inertial><origin xyz="0 0.05 0" rpy="0 0 0"/><mass value="0.141"/><inertia ixx="0.00012345725" iyy="1.19145e-05" izz="0.00012345725" ixy="0" ixz="0" iyz="0"/></inertial>
     <visual><origin xyz="0 0.05 0" rpy="1.570796327 0 0"/><geometry><cylinder radius="0.013" length="0.1"/></geometry><material name="tibia"><color rgba="0.8 0.8 0.8 1"/></material></visual>
-    <collision><origin xyz="0 0.05 0" rpy="1.570796327 0 0"/><geometry><cylinder radius="0.013" length="0.1"/></geometry></collision>
+    <collision><origin xyz="0 0.0425 0" rpy="1.570796327 0 0"/><geometry><cylinder radius="0.013" length="0.085"/></geometry></collision>
     <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.013"/></geometry></collision>
-    <collision><origin xyz="0 0.1 0" rpy="0 0 0"/><geometry><sphere radius="0.013"/></geometry></collision>
   </link>
   <joint name="FL2" type="revolute">
     <parent link="femur_LH"/><child link="tibia_LH"/>

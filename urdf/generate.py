@@ -101,25 +101,34 @@ def _box_link(name: str, colour: str, centre_x: float, length: float, mass: floa
     )
 
 
-def _segment_link(name: str, colour: str, seg: Segment, side: int) -> str:
-    """A segment along the link's y axis (outwards on side ``side``), as a capsule."""
-    half = side * seg.length_m / 2
+def _cylinder(radius: float, length: float, side: int) -> str:
+    """A cylinder from the link origin ``length`` outwards along y on side ``side``."""
+    return (
+        f'<origin xyz="{_vec(0, side * length / 2, 0)}" rpy="{_vec(math.pi / 2, 0, 0)}"/>'
+        f'<geometry><cylinder radius="{_f(radius)}" length="{_f(length)}"/></geometry>'
+    )
+
+
+def _segment_link(name: str, colour: str, seg: Segment, side: int, foot_radius: float = 0.0) -> str:
+    """A segment along the link's y axis (outwards on side ``side``), as a capsule.
+
+    With ``foot_radius`` the segment ends in a foot (a separate link): its collision
+    cylinder stops at the foot's surface and has no distal cap, so only the compliant foot
+    touches the ground under load, not a stiff end of the tibia.
+    """
     m, r, length = seg.mass_kg, seg.radius_m, seg.length_m
     # Solid cylinder about its own axis (here y) and across it.
     i_axis, i_across = m * r**2 / 2, m * (3 * r**2 + length**2) / 12
-    cyl = (
-        f'<origin xyz="{_vec(0, half, 0)}" rpy="{_vec(math.pi / 2, 0, 0)}"/>'
-        f'<geometry><cylinder radius="{_f(r)}" length="{_f(length)}"/></geometry>'
-    )
+    caps = (0.0,) if foot_radius else (0.0, side * length)
     spheres = "".join(
         f'    <collision><origin xyz="{_vec(0, y, 0)}" rpy="0 0 0"/><geometry><sphere radius="{_f(r)}"/></geometry></collision>\n'
-        for y in (0.0, side * length)
+        for y in caps
     )
     return (
         f'  <link name="{name}">\n'
-        + _inertial(m, (0.0, half, 0.0), i_across, i_axis, i_across)
-        + f"    <visual>{cyl}{_material(colour)}</visual>\n"
-        + f"    <collision>{cyl}</collision>\n"
+        + _inertial(m, (0.0, side * length / 2, 0.0), i_across, i_axis, i_across)
+        + f"    <visual>{_cylinder(r, length, side)}{_material(colour)}</visual>\n"
+        + f"    <collision>{_cylinder(r, length - foot_radius, side)}</collision>\n"
         + spheres
         + "  </link>\n"
     )
@@ -191,7 +200,7 @@ def build_urdf() -> str:
             _segment_link(links["femur"], "femur", FEMUR, side),
             _joint(ctr, "revolute", links["coxa"], links["femur"], (0.0, side * COXA.length_m, 0.0),
                    (-side, 0, 0), _limits(ctr, LEG_TORQUE_NM)),
-            _segment_link(links["tibia"], "tibia", TIBIA, side),
+            _segment_link(links["tibia"], "tibia", TIBIA, side, foot_radius=FOOT_RADIUS_M),
             _joint(fti, "revolute", links["femur"], links["tibia"], (0.0, side * FEMUR.length_m, 0.0),
                    (-side, 0, 0), _limits(fti, LEG_TORQUE_NM), damping=FTI_DAMPING),
             _foot_link(links["foot"]),
