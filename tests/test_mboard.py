@@ -452,9 +452,9 @@ def test_idle_link_is_polled_so_connected_follows_the_cable(emulator):
 class EmulatorProcess:
     """``hexapod-cpg mboard-emulator --link PATH`` in a subprocess, driven over its stdin."""
 
-    def __init__(self, link: Path):
+    def __init__(self, *flags: str):
         self.process = subprocess.Popen(
-            [sys.executable, "-m", "server.cli", "mboard-emulator", "--link", str(link)],
+            [sys.executable, "-m", "server.cli", "mboard-emulator", *flags],
             cwd=REPO, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1)
         # A reader thread: select() on a buffered text pipe misses lines already buffered.
         self.lines: queue.Queue[str] = queue.Queue()
@@ -472,9 +472,12 @@ class EmulatorProcess:
                 return line
         raise RuntimeError(f"the emulator printed no {prefix!r} line")
 
+    def command(self, line: str, answer: str) -> str:
+        self.process.stdin.write(line + "\n")
+        return self._line_starting(answer)
+
     def state(self) -> dict:
-        self.process.stdin.write("state\n")
-        return json.loads(self._line_starting("{"))
+        return json.loads(self.command("state", "{"))
 
     def pull_cable(self) -> None:
         """SIGKILL: the board vanishes mid-stream, nothing is cleaned up."""
@@ -490,7 +493,7 @@ class EmulatorProcess:
 
 def test_server_on_the_emulator_survives_unplug_and_estops_and_stands_on_shutdown(tmp_path):
     link = tmp_path / "ttyAMOS"
-    emulator = EmulatorProcess(link)
+    emulator = EmulatorProcess("--link", str(link))
     server = LiveServer(tmp_path, "--backend", "mboard", "--device", str(link))
     try:
         server.start()
@@ -514,7 +517,7 @@ def test_server_on_the_emulator_survives_unplug_and_estops_and_stands_on_shutdow
             time.sleep(1.0)
             assert server.process.poll() is None and not health()["connected"]
 
-            emulator = EmulatorProcess(link)  # plugged back in
+            emulator = EmulatorProcess("--link", str(link))  # plugged back in
             assert wait_for(lambda: health()["connected"], 5.0)
             resumed = emulator.state()
             time.sleep(1.0)
@@ -536,4 +539,27 @@ def test_server_on_the_emulator_survives_unplug_and_estops_and_stands_on_shutdow
         assert np.allclose(commands_from_channels(bytes(stood["channels"])), STANDING, atol=0.01)
     finally:
         server.kill()
+        emulator.quit()
+
+
+def test_emulator_cli_over_tcp_obeys_its_stdin_commands():
+    emulator = EmulatorProcess("--tcp", "0")
+    robot = make_robot(emulator.device)
+    try:
+        assert emulator.device.startswith("socket://127.0.0.1:")
+        assert robot.reset().connected
+        emulator.command("silent", "mode silent")
+        assert wait_for(lambda: not robot.apply(WALKING).connected, 1.0)
+        emulator.command("normal", "mode normal")
+        assert wait_for(lambda: robot.apply(WALKING).connected, 2.0)
+        emulator.command("unplug 0.5", "unplugged")
+        assert wait_for(lambda: not robot.apply(WALKING).connected, 1.0)
+        assert wait_for(lambda: robot.apply(WALKING).connected, 3.0)  # plugged back by itself
+        assert emulator.command("glitch 5", "glitch")
+        assert robot.apply(WALKING).connected and robot.counters["resyncs"] >= 1
+        assert "unknown command" in emulator.command("wiggle", "error")
+        assert "glitch" in emulator.command("glitch x", "error")
+        assert emulator.state()["frames"] > 0
+    finally:
+        robot.close()
         emulator.quit()

@@ -367,8 +367,8 @@ def handle_command(link: EmulatorLink, line: str) -> str | None:
             return json.dumps(link.board.state())
         if verb == "quit":
             return None
-    except (ValueError, IndexError, OSError) as e:
-        return f"error: {e}"
+    except (ValueError, OSError) as e:
+        return f"error: {verb}: {e}"
     return f"error: unknown command {verb!r}"
 
 
