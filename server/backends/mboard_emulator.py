@@ -73,6 +73,8 @@ class BoardEmulator:
     # --- control -------------------------------------------------------------------------
 
     def set_mode(self, mode: str) -> None:
+        """``normal``; ``silent``: ignore everything (a hung board); ``garbage``: answer every
+        request with random bytes."""
         if mode not in MODES:
             raise ValueError(f"mode: one of {', '.join(MODES)}, got {mode!r}")
         with self._lock:
