@@ -344,24 +344,35 @@ class RobotSession:
         self._held = standing_commands()
         self._publish(obs, self._held, np.zeros(len(LEGS), dtype=bool))
 
-    def _drain_commands(self) -> None:
+    def _drain_commands(self) -> list[tuple[concurrent.futures.Future, str | BaseException]]:
+        """Apply the queued commands; their outcomes are reported after the update that
+        follows is published, so whoever was acked reads a state that includes the change."""
+        outcomes = []
         while True:
             try:
                 command, future = self._commands.get_nowait()
             except queue.Empty:
-                return
+                return outcomes
             if not future.set_running_or_notify_cancel():
                 continue
             try:
-                future.set_result(command())
+                outcomes.append((future, command()))
             except CommandError as e:
-                future.set_exception(e)
+                outcomes.append((future, e))
             except ValueError as e:
                 # The controller's own refusal of a combination (e.g. a period it cannot run).
-                future.set_exception(Conflict(str(e)))
+                outcomes.append((future, Conflict(str(e))))
             except Exception as e:  # noqa: BLE001 - a bad command must not stop the loop
                 log.exception("command failed")
-                future.set_exception(CommandError(f"command failed: {e}"))
+                outcomes.append((future, CommandError(f"command failed: {e}")))
+
+    @staticmethod
+    def _report(outcomes: list[tuple[concurrent.futures.Future, str | BaseException]]) -> None:
+        for future, outcome in outcomes:
+            if isinstance(outcome, BaseException):
+                future.set_exception(outcome)
+            else:
+                future.set_result(outcome)
 
     def _fail_pending(self, error: CommandError) -> None:
         while True:
@@ -373,21 +384,24 @@ class RobotSession:
                 future.set_exception(error)
 
     def _update(self) -> None:
-        self._drain_commands()
-        if self.running:
-            commands = self.ctrl.step()
-            self._held = commands.copy()
-            obs = self.robot.apply(commands)
-            swing = np.asarray(self.ctrl.swing, dtype=bool)
-        elif self.estop:
-            # Hold the last posture: keep the servos on their last targets.
-            obs = self.robot.apply(self._held)
-            swing = self._latest.swing
-        else:
-            # Paused: the robot is not advanced; publish the unchanged state for telemetry.
-            self._publish_paused()
-            return
-        self._publish(obs, self._held, swing)
+        outcomes = self._drain_commands()
+        try:
+            if self.running:
+                commands = self.ctrl.step()
+                self._held = commands.copy()
+                obs = self.robot.apply(commands)
+                swing = np.asarray(self.ctrl.swing, dtype=bool)
+            elif self.estop:
+                # Hold the last posture: keep the servos on their last targets.
+                obs = self.robot.apply(self._held)
+                swing = self._latest.swing
+            else:
+                # Paused: the robot is not advanced; publish the unchanged state for telemetry.
+                self._publish_paused()
+                return
+            self._publish(obs, self._held, swing)
+        finally:
+            self._report(outcomes)
 
     def _publish_paused(self) -> None:
         self._latest = dataclasses.replace(
