@@ -302,6 +302,11 @@ class SimRobot:
         )
 
     @property
+    def physics_client(self) -> int:
+        """The PyBullet client id (for benchmarks and debugging views)."""
+        return self._client
+
+    @property
     def joint_targets(self) -> np.ndarray:
         """The 19 servo targets of the last update, rad (after damage and offsets)."""
         return self._targets.copy()

@@ -1,0 +1,101 @@
+"""server.experiments: settings validation, outputs (CSV, PNG, markdown, JSON), worker
+processes, and a reduced Fig. 10 run on real physics (paper §IV, amosii.md §9)."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from server.cli import main as cli_main
+from server.experiments import EXPERIMENTS, TrialSettings, conditions_for, run_experiment, run_trial
+
+SHORT = {"distance_m": 0.3, "max_time_s": 8.0, "settle_s": 1.0}
+
+
+@pytest.mark.parametrize(
+    "data, field",
+    [
+        ({"n_cpgs": 4}, "n_cpgs"),
+        ({"periods": [4, 11, 4]}, "periods"),
+        ({"periods": [4, 4]}, "periods"),
+        ({"synchronized": [True]}, "synchronized"),
+        ({"damage": {"XX": "lifted"}}, "damage"),
+        ({"damage": {"RF": "broken"}}, "damage"),
+        ({"distance_m": -1}, "distance_m"),
+        ({"drive": "up"}, "drive"),
+        ({"sim": {"gravity": 1}}, "sim"),
+        ({"colour": "red"}, "unknown"),
+    ],
+)
+def test_bad_settings_name_the_field(data, field):
+    with pytest.raises(ValueError, match=field):
+        TrialSettings.from_dict(data)
+
+
+def test_settings_round_trip():
+    s = TrialSettings.from_dict({"n_cpgs": 3, "periods": [8, 5, None], "synchronized": [False, True],
+                                 "damage": {"RF": "ctr_locked"}, "distance_m": 1.5})
+    assert s.periods == (8, 5, None) and s.damage == (("RF", "ctr_locked"),)
+    assert TrialSettings.from_dict(s.to_dict()) == s
+
+
+def test_experiment_names_and_errors():
+    assert set(EXPERIMENTS) == {"gaits", "fig10", "fig12", "fig13", "custom"}
+    assert list(conditions_for("fig10")) == ["middle P4", "middle P5", "middle P6", "middle P8"]
+    with pytest.raises(ValueError, match="experiment"):
+        run_experiment("fig99")
+    with pytest.raises(ValueError, match="settings"):
+        run_experiment("custom")
+    with pytest.raises(ValueError, match="trials"):
+        run_experiment("gaits", trials=0)
+
+
+def test_custom_run_writes_every_output(tmp_path):
+    progress = []
+    result = run_experiment(
+        "custom", trials=2, seed=5, settings={"periods": [4, 4, 4], **SHORT}, out_dir=tmp_path, workers=1,
+        progress=lambda done, total: progress.append((done, total)),
+    )
+    assert progress == [(1, 2), (2, 2)]
+    assert [t["seed"] for t in result.trials] == [5, 6]
+    assert all(t["arrived"] and t["distance_m"] == pytest.approx(0.3) for t in result.trials)
+    # Two seeds, two perturbations: the trials differ.
+    assert result.trials[0]["lateral_deviation_m"] != result.trials[1]["lateral_deviation_m"]
+    with open(result.csv) as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 2 and rows[0]["condition"] == "custom"
+    for png in result.figures:
+        with open(png, "rb") as f:
+            assert f.read(8) == b"\x89PNG\r\n\x1a\n"
+    assert "| custom | 2/2 |" in result.table_md
+    assert json.loads(json.dumps(result.to_dict()))["summary"]["custom"]["arrived"] == 2
+
+
+def test_worker_processes_give_the_same_trials():
+    settings = {"periods": [4, 4, 4], **SHORT}
+    inline = run_experiment("custom", trials=2, seed=1, settings=settings, workers=1)
+    pooled = run_experiment("custom", trials=2, seed=1, settings=settings, workers=2)
+    assert pooled.trials == inline.trials
+
+
+def test_cli_runs_an_experiment(tmp_path, capsys):
+    code = cli_main(["experiment", "custom", "--trials", "1", "--workers", "1", "--out", str(tmp_path),
+                     "--settings", json.dumps({"periods": [4, 4, 4], **SHORT})])
+    assert code == 0
+    assert (tmp_path / "custom_trials.csv").exists() and (tmp_path / "custom_table.md").exists()
+    assert "| custom | 1/1 |" in capsys.readouterr().out
+    assert cli_main(["experiment", "custom", "--out", str(tmp_path), "--settings", "{\"periods\": 3}"]) == 2
+
+
+def test_reduced_fig10_orders_the_curvature():
+    """Fig. 10: with LM, RF, RH CTr-locked and front/hind at period 8, a faster middle CPG
+    bends the path further left: the heading turns less to the right for 4 than 5 than 6
+    than the synchronized 8 (paper §IV.A)."""
+    turn = {}
+    for label, settings in conditions_for("fig10", overrides={"distance_m": 0.5, "max_time_s": 60.0}).items():
+        result = run_trial(settings, seed=0)
+        turn[label] = result.heading_change_deg / result.distance_m
+    order = ["middle P4", "middle P5", "middle P6", "middle P8"]
+    assert [turn[k] for k in order] == sorted(turn.values(), reverse=True), turn
