@@ -56,7 +56,7 @@ def open_robot(settings: Settings) -> Robot:
         return SimRobot(seed=settings.seed, control_dt_s=1.0 / settings.rate_hz)
     from server.backends.mboard import MBoardRobot
 
-    return MBoardRobot(device=settings.device)
+    return MBoardRobot(device=settings.device, control_dt_s=1.0 / settings.rate_hz)
 
 
 @dataclass(frozen=True)
