@@ -69,6 +69,13 @@ export class Telemetry {
     this.connect();
   }
 
+  // Commands over the socket too ({"cmd": ...}); false when it is not open.
+  send(message) {
+    if (!this.ws || this.ws.readyState !== WebSocket.OPEN) return false;
+    this.ws.send(JSON.stringify(message));
+    return true;
+  }
+
   connect() {
     this.onStatus("connecting");
     const ws = new WebSocket(this.url);

@@ -7,12 +7,13 @@ import { drawBars, drawTrajectories } from "./charts.js";
 
 const $ = (id) => document.getElementById(id);
 
+// amosii.md §9 and server/experiments/runner.py CONDITIONS.
 const EXPERIMENTS = {
-  fig10: "Fig. 10 (simulation): LM, RF, RH CTr-locked; front and hind CPG at period 8; middle CPG at 4, 5, 6 and 8 (synchronized). Trajectories.",
-  fig12: "Fig. 12 (experiment I): LM, RF, RH CTr-locked; S1 all period 8, S2 middle CPG period 5, S3 healthy. Lateral deviation after 2 m.",
-  fig13: "Fig. 13 (experiment II): RH and LM CTr-locked; S1 all tripod (4), S2 periods 5, 4, 6, S3 healthy tripod. Lateral deviation.",
-  gaits: "Every gait (periods 9, 8, 6, 5, 4) on the healthy robot: speed and straightness, cf. Fig. 4.",
-  custom: "Your own settings (JSON object, keys as the server's experiment settings).",
+  fig10: "Fig. 10: CTr of LM, RF, RH locked; front and hind CPG at period 8; middle CPG at 4, 5, 6 or synchronized (8). Trajectories over 2 m.",
+  fig12: "Fig. 12: S1 LM, RF, RH locked, all at period 8; S2 middle CPG at period 5; S3 healthy at period 8. Lateral deviation after 2 m.",
+  fig13: "Fig. 13: S1 RH and LM locked, tripod (all period 4); S2 front/middle/hind at 5/4/6; S3 healthy tripod. Lateral deviation.",
+  gaits: "Fig. 4: healthy robot, all CPGs synchronized; speed and straightness per gait (P = 4, 5, 6, 8, 9).",
+  custom: "One condition from your settings: n_cpgs, periods (null = chaos), synchronized (one per client), damage {leg: mode}, distance_m, max_time_s, drive. Prefilled with the live robot's settings.",
 };
 const SCENARIO_COLOURS = ["#dc2626", "#2563eb", "#16a34a", "#a24bd1", "#d4a017", "#1aa3c0", "#6a7483"];
 const POLL_MS = 1000;
@@ -39,7 +40,7 @@ export class ExperimentsView {
       <label for="exp-name">Experiment</label>
       <select id="exp-name">${Object.keys(EXPERIMENTS).map((n) => `<option value="${n}">${n}</option>`).join("")}</select>
       <p id="exp-desc" class="desc"></p>
-      <label for="exp-trials">Trials per scenario</label>
+      <label for="exp-trials">Trials per condition</label>
       <input id="exp-trials" type="number" min="1" max="100" value="3" required>
       <label for="exp-seed">Seed</label>
       <input id="exp-seed" type="number" min="0" value="0" required>
@@ -52,6 +53,7 @@ export class ExperimentsView {
       const custom = name.value === "custom";
       $("exp-settings").hidden = !custom;
       $("exp-settings-label").hidden = !custom;
+      if (custom && !$("exp-settings").value.trim()) $("exp-settings").value = this.liveSettings();
     };
     name.addEventListener("change", showDesc);
     showDesc();
@@ -59,6 +61,22 @@ export class ExperimentsView {
       e.preventDefault();
       this.submit();
     });
+  }
+
+  // The live robot's network, periods, M-neurons, damage and drive as custom settings.
+  liveSettings() {
+    const state = this.app.state;
+    if (!state) return "";
+    const settings = {
+      n_cpgs: state.network,
+      periods: state.cpgs.map((c) => c.period),
+      synchronized: state.cpgs.slice(1).map((c) => c.synchronized),
+      damage: Object.fromEntries(Object.entries(state.legs).filter(([, l]) => l.damage).map(([leg, l]) => [leg, l.damage])),
+      distance_m: 2.0,
+      drive: state.drive,
+    };
+    // One line per setting: readable and easy to edit.
+    return `{\n${Object.entries(settings).map(([k, v]) => `  "${k}": ${JSON.stringify(v)}`).join(",\n")}\n}`;
   }
 
   async submit() {
@@ -77,6 +95,7 @@ export class ExperimentsView {
       }
     }
     const created = await this.app.send("POST", "/api/experiments", body);
+    if (!created) return;
     this.selected = created.id;
     this.app.toast(`${body.name} queued`);
     await this.refresh();
@@ -155,28 +174,32 @@ export class ExperimentsView {
       box.append(p);
       return;
     }
-    const scenarios = groupTrials(job.result.trials || []);
+    const conditions = groupTrials(job.result.trials || []);
     const colour = (i) => SCENARIO_COLOURS[i % SCENARIO_COLOURS.length];
     const charts = document.createElement("div");
     charts.className = "charts";
     box.append(charts);
     // All canvases are placed before any is drawn: each one changes the grid's columns.
     const draws = [];
-    if (scenarios.some((s) => s.deviationsCm.length || s.failed)) {
-      const canvas = chartCanvas(charts, "Lateral deviation per scenario (bars: mean, dots: trials), cf. Figs. 12 and 13");
-      const groups = scenarios.map((s, i) => ({ label: s.label, colour: colour(i), values: s.deviationsCm, failed: s.failed }));
+    if (job.name === "gaits") {
+      const canvas = chartCanvas(charts, "Mean walking speed per gait (bars: mean, dots: trials), cf. Fig. 4");
+      const groups = conditions.map((c, i) => ({ label: c.label, colour: colour(i), values: c.speedsCmS, failed: 0 }));
+      draws.push(() => drawBars(canvas, groups, { yLabel: "speed (cm/s)" }));
+    } else {
+      const canvas = chartCanvas(charts, "Lateral deviation at the target per condition (bars: mean, dots: trials), cf. Figs. 12 and 13");
+      const groups = conditions.map((c, i) => ({ label: c.label, colour: colour(i), values: c.deviationsCm, failed: c.failed }));
       draws.push(() => drawBars(canvas, groups));
     }
-    if (scenarios.some((s) => s.paths.length)) {
-      const canvas = chartCanvas(charts, "Trajectories, top view (dashed: the straight reference line), cf. Fig. 10");
-      const traces = scenarios.flatMap((s, i) => s.paths.map((points, k) => ({ points, colour: colour(i), label: k === 0 ? s.label : "" })));
+    if (conditions.some((c) => c.paths.length)) {
+      const canvas = chartCanvas(charts, "Trajectories, top view: along / across the straight line (dashed), cf. Fig. 10");
+      const traces = conditions.flatMap((c, i) => c.paths.map((points, k) => ({ points, colour: colour(i), label: k === 0 ? c.label : "" })));
       draws.push(() => drawTrajectories(canvas, traces));
     }
     const drawAll = () => draws.forEach((d) => d());
     if (this.chartsObserver) this.chartsObserver.disconnect();
     this.chartsObserver = new ResizeObserver(drawAll);
     this.chartsObserver.observe(charts);
-    box.append(summaryTable(job.result.summary));
+    box.append(summaryTable(job.result.summary || {}));
     if (job.figures.length) {
       const figs = document.createElement("div");
       figs.className = "figs";
@@ -245,33 +268,36 @@ function chartCanvas(parent, title) {
   return canvas;
 }
 
-// Trials of one scenario together, in the order the experiment ran them.
+// Trials of one condition together, in the order the experiment ran them
+// (server/experiments: rows {condition, arrived, lateral_deviation_m, mean_speed_m_s, path}).
 function groupTrials(trials) {
   const byLabel = new Map();
   for (const t of trials) {
-    const label = t.scenario ?? t.label ?? t.name ?? "trials";
-    if (!byLabel.has(label)) byLabel.set(label, { label, deviationsCm: [], failed: 0, paths: [] });
-    const s = byLabel.get(label);
-    if (t.arrived === false) s.failed += 1;
-    else if (typeof t.lateral_deviation_m === "number") s.deviationsCm.push(Math.abs(t.lateral_deviation_m) * 100);
-    if (Array.isArray(t.trajectory)) s.paths.push(t.trajectory);
+    if (!byLabel.has(t.condition)) byLabel.set(t.condition, { label: t.condition, deviationsCm: [], speedsCmS: [], failed: 0, paths: [] });
+    const c = byLabel.get(t.condition);
+    if (t.arrived && typeof t.lateral_deviation_m === "number") c.deviationsCm.push(Math.abs(t.lateral_deviation_m) * 100);
+    if (!t.arrived) c.failed += 1;
+    if (typeof t.mean_speed_m_s === "number") c.speedsCmS.push(t.mean_speed_m_s * 100);
+    if (Array.isArray(t.path)) c.paths.push(t.path);
   }
   return [...byLabel.values()];
 }
 
+const cm = (m) => (typeof m === "number" ? (m * 100).toFixed(1) : "—");
+
+// summary: {condition: {trials, arrived, abs_deviation_mean_m, abs_deviation_std_m,
+// deviation_mean_m, speed_mean_m_s, heading_change_mean_deg}}.
 function summaryTable(summary) {
   const table = document.createElement("table");
-  const rows = Array.isArray(summary) ? summary : summary && typeof summary === "object" ? Object.entries(summary).map(([k, v]) => ({ scenario: k, ...(typeof v === "object" ? v : { value: v }) })) : [];
-  if (!rows.length) return table;
-  const cols = [...new Set(rows.flatMap((r) => Object.keys(r)))];
-  const head = table.createTHead().insertRow();
-  for (const c of cols) head.insertCell().outerHTML = `<th>${c.replaceAll("_", " ")}</th>`;
-  const body = table.createTBody();
-  for (const r of rows) {
+  table.innerHTML = `<thead><tr><th>condition</th><th>arrived</th><th>|deviation| cm (mean ± sd)</th>
+    <th>signed deviation cm</th><th>speed cm/s</th><th>heading change °</th></tr></thead><tbody></tbody>`;
+  const body = table.tBodies[0];
+  for (const [label, s] of Object.entries(summary)) {
     const tr = body.insertRow();
-    for (const c of cols) {
-      const v = r[c];
-      tr.insertCell().textContent = typeof v === "number" ? (Number.isInteger(v) ? String(v) : v.toFixed(3)) : Array.isArray(v) ? v.join(", ") : v ?? "";
+    const sd = typeof s.abs_deviation_std_m === "number" ? ` ± ${cm(s.abs_deviation_std_m)}` : "";
+    for (const text of [label, `${s.arrived} / ${s.trials}`, `${cm(s.abs_deviation_mean_m)}${sd}`, cm(s.deviation_mean_m),
+      cm(s.speed_mean_m_s), typeof s.heading_change_mean_deg === "number" ? s.heading_change_mean_deg.toFixed(1) : "—"]) {
+      tr.insertCell().textContent = text;
     }
   }
   return table;

@@ -23,13 +23,14 @@ function toast(message, kind = "info") {
 const pending = new PendingEdits();
 
 // Send one mutation; while it is in flight the control named by `key` keeps the user's choice.
+// A refusal is shown as a message and yields null: the next frame shows what really holds.
 async function send(method, path, body, key) {
   if (key) pending.hold(key);
   try {
     return await api(method, path, body);
   } catch (err) {
     toast(`${method} ${path}: ${err.message}`, "error");
-    throw err;
+    return null;
   } finally {
     if (key) pending.release(key);
   }
@@ -39,12 +40,8 @@ async function send(method, path, body, key) {
 // CPG roles and legs, which frames do not carry); config: /api/config.
 const app = { api, send, toast, pending, history: new FrameHistory(), frame: null, state: null, config: null, health: null };
 
-const panels = [
-  new RunControls(app),
-  new CpgPanel(app),
-  new LegsPanel(app),
-  new LivePlots(app),
-];
+app.plots = new LivePlots(app);
+const panels = [new RunControls(app), new CpgPanel(app), new LegsPanel(app), app.plots];
 const experiments = new ExperimentsView(app);
 
 function showConnection() {
@@ -74,20 +71,37 @@ async function loadConfig() {
     return;
   }
   for (const p of [...panels, experiments]) if (p.onConfig) p.onConfig(app.config);
-  show3d(app.config.viser_port);
+  show3d();
   showConnection();
 }
 
-// The 3D view is the viser server's own page, on its own port of the same host.
-function show3d(port) {
-  const frame = $("viser"), link = $("viser-link");
-  $("viser-missing").hidden = port !== null;
+// The 3D view is the viser server's own page, on its own port of the same host. It renders
+// continuously, so it can be switched off (remembered per browser; ?3d=off in the URL).
+const VIEW3D_KEY = "hexapod-cpg-3d";
+if (new URLSearchParams(location.search).get("3d") === "off") localStorage.setItem(VIEW3D_KEY, "off");
+$("viser-toggle").addEventListener("click", () => {
+  localStorage.setItem(VIEW3D_KEY, localStorage.getItem(VIEW3D_KEY) === "off" ? "on" : "off");
+  show3d();
+});
+
+function show3d() {
+  const port = app.config ? app.config.viser_port : null;
+  const on = localStorage.getItem(VIEW3D_KEY) !== "off";
+  const frame = $("viser"), link = $("viser-link"), toggle = $("viser-toggle"), note = $("viser-missing");
+  toggle.setAttribute("aria-pressed", String(on));
+  toggle.textContent = on ? "3D on" : "3D off";
+  toggle.hidden = port === null;
   link.hidden = port === null;
-  if (port === null) {
+  note.hidden = port !== null && on;
+  note.textContent = port === null ? "3D view not available from this server." : "3D view off.";
+  if (port === null || !on) {
     frame.removeAttribute("src");
+    frame.hidden = true;
+    if (port !== null) link.href = `${location.protocol}//${location.hostname}:${port}/`;
     return;
   }
   const url = `${location.protocol}//${location.hostname}:${port}/`;
+  frame.hidden = false;
   if (frame.getAttribute("src") !== url) frame.src = url;
   link.href = url;
 }

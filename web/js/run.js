@@ -72,8 +72,11 @@ export class RunControls {
     this.speed.value = value;
   }
 
+  // Over the open socket and over REST at once: whichever arrives first stops the robot
+  // (the e-stop is latched, a second request changes nothing).
   engageEstop() {
     this.estop.setAttribute("aria-pressed", "true");
+    this.app.telemetry.send({ cmd: "estop" });
     this.app.send("POST", "/api/estop", undefined, "estop");
   }
 
