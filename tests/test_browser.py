@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import time
 from pathlib import Path
 from urllib.parse import urlsplit
@@ -140,9 +141,11 @@ def test_page_loads_offline_without_errors(browser, fresh):
     expect(page.get_by_role("button", name="STOP")).to_be_visible()
     time.sleep(3)  # let the viser client finish loading its assets
     # The switch turns the 3D view off and on again.
-    page.get_by_role("button", name="3D on").click()
+    switch = page.get_by_role("button", name="3D view")
+    switch.click()
+    expect(switch).to_have_attribute("aria-pressed", "false")
     expect(page.locator("#viser")).to_be_hidden()
-    page.get_by_role("button", name="3D off").click()
+    switch.click()
     expect(page.locator("#viser")).to_be_visible()
     problems.assert_none()
     page.close()
@@ -283,6 +286,7 @@ def test_experiment_runs_in_the_background_with_progress_and_result(browser, fre
     page.get_by_role("tab", name="Experiments").click()
     page.get_by_label("Experiment", exact=True).select_option("custom")
     # The form is prefilled with the live settings; shorten the walk for the test.
+    expect(page.get_by_label("Settings (JSON)")).to_have_value(re.compile(r'"n_cpgs"'))
     settings = json.loads(page.get_by_label("Settings (JSON)").input_value())
     assert settings["n_cpgs"] == 3 and settings["periods"] == [4, 4, 4]
     settings.update(distance_m=0.05, max_time_s=20, warmup_updates=100, settle_s=0.5)

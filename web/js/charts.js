@@ -35,7 +35,9 @@ function formatTick(v, step) {
 
 // traces: [{points: [[x, y], ...] in m, colour, label}]; current: {x, y, yaw} or null.
 // x (forward at reset) to the right, y (left) up, equal scale on both axes.
-export function drawTrajectories(canvas, traces, { current = null, referenceLengthM = 2.0 } = {}) {
+export function drawTrajectories(canvas, traces, {
+  current = null, referenceLengthM = 2.0, xLabel = "x (m, forward at reset)", yLabel = "y (m, left)",
+} = {}) {
   const { ctx, w, h } = setupCanvas(canvas);
   const pad = { l: 44, r: 12, t: 10, b: 30 };
   let xmin = -0.1, xmax = referenceLengthM, ymin = -0.3, ymax = 0.3;
@@ -64,8 +66,8 @@ export function drawTrajectories(canvas, traces, { current = null, referenceLeng
     ctx.fillText(formatTick(v, step), pad.l - 4, Y(v));
   }
   ctx.textAlign = "center"; ctx.textBaseline = "alphabetic";
-  ctx.fillText("x (m, forward at reset)", pad.l + pw / 2, h - 2);
-  ctx.save(); ctx.translate(11, pad.t + ph / 2); ctx.rotate(-Math.PI / 2); ctx.fillText("y (m, left)", 0, 0); ctx.restore();
+  ctx.fillText(xLabel, pad.l + pw / 2, h - 2);
+  ctx.save(); ctx.translate(11, pad.t + ph / 2); ctx.rotate(-Math.PI / 2); ctx.fillText(yLabel, 0, 0); ctx.restore();
 
   // The straight line the robot should follow: along its heading at reset.
   ctx.strokeStyle = "#1d2430"; ctx.setLineDash([6, 4]); ctx.lineWidth = 1.2;
@@ -123,8 +125,9 @@ export function drawBars(canvas, groups, { yLabel = "lateral deviation (cm)" } =
       ctx.fillStyle = g.colour; ctx.globalAlpha = 0.8;
       ctx.fillRect(cx - bw / 2, Y(mean), bw, Y(0) - Y(mean));
       ctx.globalAlpha = 1;
+      // The mean above the bar (as in the paper) and above every trial's dot.
       ctx.fillStyle = "#1d2430"; ctx.textBaseline = "bottom"; ctx.font = "bold 12px system-ui, sans-serif";
-      ctx.fillText(mean.toFixed(1), cx, Y(mean) - 3);
+      ctx.fillText(mean.toFixed(1), cx, Y(Math.max(mean, ...g.values)) - 5);
       ctx.font = FONT;
       ctx.fillStyle = "#1d2430";
       g.values.forEach((v, k) => {

@@ -45,7 +45,8 @@ export class ExperimentsView {
       <label for="exp-seed">Seed</label>
       <input id="exp-seed" type="number" min="0" value="0" required>
       <label for="exp-settings" id="exp-settings-label">Settings (JSON)</label>
-      <textarea id="exp-settings" rows="4" spellcheck="false" placeholder='{"periods": [8, 5, 8]}'></textarea>
+      <textarea id="exp-settings" rows="7" spellcheck="false" placeholder='{"periods": [8, 5, 8]}'></textarea>
+      <span></span><div><button type="button" id="exp-settings-live" class="btn small-left">Copy the live robot's settings</button></div>
       <div class="full row"><button type="submit" class="btn primary">Run in the background</button></div>`;
     const name = $("exp-name");
     const showDesc = () => {
@@ -53,9 +54,14 @@ export class ExperimentsView {
       const custom = name.value === "custom";
       $("exp-settings").hidden = !custom;
       $("exp-settings-label").hidden = !custom;
-      if (custom && !$("exp-settings").value.trim()) $("exp-settings").value = this.liveSettings();
+      $("exp-settings-live").hidden = !custom;
+      if (custom && !$("exp-settings").value.trim()) this.fillLiveSettings();
     };
     name.addEventListener("change", showDesc);
+    $("exp-settings-live").addEventListener("click", () => {
+      $("exp-settings").value = "";
+      this.fillLiveSettings();
+    });
     showDesc();
     form.addEventListener("submit", (e) => {
       e.preventDefault();
@@ -64,9 +70,9 @@ export class ExperimentsView {
   }
 
   // The live robot's network, periods, M-neurons, damage and drive as custom settings.
-  liveSettings() {
-    const state = this.app.state;
-    if (!state) return "";
+  async fillLiveSettings() {
+    let state;
+    try { state = await this.app.api("GET", "/api/state"); } catch { return; }
     const settings = {
       n_cpgs: state.network,
       periods: state.cpgs.map((c) => c.period),
@@ -75,8 +81,9 @@ export class ExperimentsView {
       distance_m: 2.0,
       drive: state.drive,
     };
-    // One line per setting: readable and easy to edit.
-    return `{\n${Object.entries(settings).map(([k, v]) => `  "${k}": ${JSON.stringify(v)}`).join(",\n")}\n}`;
+    // One line per setting: readable and easy to edit. Not over what the user typed meanwhile.
+    if ($("exp-settings").value.trim()) return;
+    $("exp-settings").value = `{\n${Object.entries(settings).map(([k, v]) => `  "${k}": ${JSON.stringify(v)}`).join(",\n")}\n}`;
   }
 
   async submit() {
@@ -130,6 +137,7 @@ export class ExperimentsView {
       list.innerHTML = `<li class="muted">No runs yet.</li>`;
       return;
     }
+    if (!this.selected) this.selected = jobs[0].id;
     list.replaceChildren(...jobs.map((job) => {
       const li = document.createElement("li");
       li.dataset.id = job.id;
@@ -193,7 +201,7 @@ export class ExperimentsView {
     if (conditions.some((c) => c.paths.length)) {
       const canvas = chartCanvas(charts, "Trajectories, top view: along / across the straight line (dashed), cf. Fig. 10");
       const traces = conditions.flatMap((c, i) => c.paths.map((points, k) => ({ points, colour: colour(i), label: k === 0 ? c.label : "" })));
-      draws.push(() => drawTrajectories(canvas, traces));
+      draws.push(() => drawTrajectories(canvas, traces, { xLabel: "along the straight line (m)", yLabel: "lateral deviation (m, left +)" }));
     }
     const drawAll = () => draws.forEach((d) => d());
     if (this.chartsObserver) this.chartsObserver.disconnect();
@@ -201,8 +209,13 @@ export class ExperimentsView {
     this.chartsObserver.observe(charts);
     box.append(summaryTable(job.result.summary || {}));
     if (job.figures.length) {
+      // The server's own figures (PNG, matplotlib): the same data, for reports.
+      const details = document.createElement("details");
+      const summary = document.createElement("summary");
+      summary.textContent = `Figures from the server (${job.figures.length} PNG)`;
       const figs = document.createElement("div");
       figs.className = "figs";
+      details.append(summary, figs);
       for (const url of job.figures) {
         const a = document.createElement("a");
         a.href = url; a.target = "_blank";
@@ -211,7 +224,7 @@ export class ExperimentsView {
         a.append(img);
         figs.append(a);
       }
-      box.append(figs);
+      box.append(details);
     }
   }
 

@@ -69,6 +69,8 @@ export class LegsPanel {
     this.selected = leg;
     for (const [l, v] of Object.entries(this.views)) v.g.classList.toggle("selected", l === leg);
     for (const b of this.modeButtons) b.disabled = false;
+    // The motor-neuron plot (Fig. 9) follows the chosen leg.
+    this.app.plots.showLeg(leg);
     if (this.app.frame) this.render(this.app.frame);
   }
 
@@ -95,6 +97,7 @@ export class LegsPanel {
       v.g.classList.toggle("damaged", !!damage);
       v.g.classList.toggle("contact", !!contact);
       v.g.dataset.damage = damage || "";
+      v.g.style.setProperty("--dmg", damage ? `var(--dmg-${damage})` : "");
       const label = `${leg} (${LEG_TITLES[leg]}, paper ${LEG_PAPER_NAMES[leg]}): ${damage ? DAMAGE_MODES[damage] : "healthy"}, CPG${(owners[leg] ?? 0) + 1}`;
       v.g.setAttribute("aria-label", label);
       v.title.textContent = label;
@@ -109,6 +112,7 @@ export class LegsPanel {
     box.append(`${this.selected} · ${LEG_TITLES[this.selected]}`);
     const mode = document.createElement("span");
     mode.className = damage ? "mode" : "mode healthy";
+    mode.style.setProperty("--dmg", damage ? `var(--dmg-${damage})` : "");
     mode.textContent = damage ? `damaged: ${DAMAGE_MODES[damage]}` : "healthy";
     box.append(mode);
     if (!this.app.pending.isHeld(`leg${this.selected}`)) this.showMode(damage || null);

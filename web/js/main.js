@@ -58,6 +58,8 @@ function showConnection() {
 
 function setConnection(state) {
   $("connection").dataset.state = state;
+  // While disconnected the panels show the last known state, dimmed.
+  document.body.dataset.connection = state;
   showConnection();
   // After a (re)connect the server may be a new process: read its configuration again.
   if (state === "connected") loadConfig();
@@ -89,7 +91,6 @@ function show3d() {
   const on = localStorage.getItem(VIEW3D_KEY) !== "off";
   const frame = $("viser"), link = $("viser-link"), toggle = $("viser-toggle"), note = $("viser-missing");
   toggle.setAttribute("aria-pressed", String(on));
-  toggle.textContent = on ? "3D on" : "3D off";
   toggle.hidden = port === null;
   link.hidden = port === null;
   note.hidden = port !== null && on;

@@ -76,6 +76,11 @@ export class LivePlots {
     for (const c of [this.trajectory, this.gait]) new ResizeObserver(() => this.app.frame && this.render(this.app.frame)).observe(c);
   }
 
+  showLeg(leg) {
+    this.motorLeg.value = leg;
+    if (this.app.frame) this.render(this.app.frame);
+  }
+
   render(f) {
     const h = this.app.history;
     const cpgs = describeCpgs(f, this.app.state);
@@ -129,7 +134,8 @@ export class LivePlots {
     const fmt = (v, digits, unit) => (typeof v === "number" ? `${v.toFixed(digits)} ${unit}` : "—");
     $("odo-distance").textContent = fmt(o.distance_m, 2, "m");
     $("odo-distance").classList.toggle("arrived", !!o.arrived);
-    $("odo-lateral").textContent = typeof o.lateral_deviation_m === "number" ? `${(o.lateral_deviation_m * 100).toFixed(1)} cm` : "—";
+    const lateral = o.lateral_deviation_m;
+    $("odo-lateral").textContent = typeof lateral !== "number" ? "—" : Math.abs(lateral) < 1 ? `${(lateral * 100).toFixed(1)} cm` : `${lateral.toFixed(2)} m`;
     $("odo-heading").textContent = fmt(o.heading_change_deg, 1, "°");
   }
 }
