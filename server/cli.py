@@ -13,6 +13,7 @@ SUBCOMMAND_MODULES = (
     "server.serve",
     "server.backends.mboard_emulator",
     "server.experiments.cli",
+    "server.compensation.cli",
 )
 
 

@@ -1,0 +1,136 @@
+"""The compensation objective: candidates measured in headless simulated trials of the
+damaged robot (issue 7), on a local process pool or as Ray tasks.
+
+The cost of a walk of length D (m, 2.0 at full fidelity) is, in metres at 2 m:
+
+    (2/D)²·|lateral deviation at D| + heading_weight_m·(2/D)·|heading change|
+        + speed_weight_m·max(0, 1 − speed / good_speed)
+
+(a path of constant curvature deviates ∝ D² and turns ∝ D, so short walks rank on the same
+scale). A walk that falls over, stalls or runs out of time costs NOT_ARRIVED_COST plus the
+share of the distance it did not cover.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import math
+import multiprocessing
+from dataclasses import dataclass, replace
+from typing import Sequence
+
+from server.experiments import TrialResult, TrialSettings, run_trial
+
+from .space import Candidate
+
+FULL_DISTANCE_M = 2.0
+NOT_ARRIVED_COST = 10.0
+
+
+@dataclass(frozen=True)
+class CostWeights:
+    heading_weight_m: float = 0.2
+    """Cost of one radian of heading change, m."""
+    speed_weight_m: float = 0.3
+    """Cost of standing still, m; nothing at or above ``good_speed_m_s``."""
+    good_speed_m_s: float = 0.03
+    slowest_speed_m_s: float = 0.01
+    """Trials get distance / slowest speed of simulated time to arrive."""
+
+
+def walk_cost(result: TrialResult, distance_m: float, weights: CostWeights = CostWeights()) -> float:
+    """Cost of one measured walk (see module doc); lower is better."""
+    if not result.arrived or result.lateral_deviation_m is None:
+        return NOT_ARRIVED_COST + max(0.0, 1.0 - result.distance_m / distance_m)
+    scale = FULL_DISTANCE_M / distance_m
+    return (
+        scale**2 * abs(result.lateral_deviation_m)
+        + weights.heading_weight_m * scale * abs(math.radians(result.heading_change_deg))
+        + weights.speed_weight_m * max(0.0, 1.0 - result.mean_speed_m_s / weights.good_speed_m_s)
+    )
+
+
+class TrialRunner:
+    """Runs batches of (settings, seed) trials: a local process pool, or Ray tasks.
+
+    ``ray_address``: None = the process pool; "auto" or "host:port" = an existing Ray
+    cluster; "local" = a Ray instance started in this process (for tests and laptops).
+    """
+
+    def __init__(self, workers: int = 2, ray_address: str | None = None):
+        self.workers = max(1, int(workers))
+        self.ray_address = ray_address
+        self._pool: cf.ProcessPoolExecutor | None = None
+        self._ray_task = None
+
+    def __enter__(self) -> "TrialRunner":
+        if self.ray_address is not None:
+            import ray
+
+            if not ray.is_initialized():
+                if self.ray_address == "local":
+                    ray.init(num_cpus=self.workers, include_dashboard=False, log_to_driver=False)
+                else:
+                    ray.init(address=self.ray_address, log_to_driver=False)
+            self._ray_task = ray.remote(run_trial)
+        elif self.workers > 1:
+            # spawn: a fresh interpreter per worker, safe from a threaded server process.
+            self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(cancel_futures=True)
+            self._pool = None
+        if self._ray_task is not None and self.ray_address == "local":
+            import ray
+
+            ray.shutdown()
+        self._ray_task = None
+
+    def run(self, jobs: Sequence[tuple[TrialSettings, int]]) -> list[TrialResult]:
+        if self._ray_task is not None:
+            import ray
+
+            return ray.get([self._ray_task.remote(s, seed) for s, seed in jobs])
+        if self._pool is not None:
+            return list(self._pool.map(run_trial, *zip(*jobs))) if jobs else []
+        return [run_trial(s, seed) for s, seed in jobs]
+
+
+class TrialObjective:
+    """Cost of candidates for one damage case; every (candidate, distance) is run once.
+
+    ``base`` carries the damage, grouping and everything but the periods; each candidate's
+    cost is the mean over ``seeds`` (perturbed trials, see SimRobot's PerturbationSpec).
+    """
+
+    def __init__(self, base: TrialSettings, runner: TrialRunner, seeds: Sequence[int] = (0,), weights: CostWeights = CostWeights()):
+        self.base = base
+        self.runner = runner
+        self.seeds = tuple(seeds)
+        self.weights = weights
+        self.results: dict[tuple[Candidate, float], list[TrialResult]] = {}
+        self.trials = 0
+
+    def settings(self, candidate: Candidate, distance_m: float = FULL_DISTANCE_M) -> TrialSettings:
+        if candidate.n_cpgs != self.base.n_cpgs:
+            raise ValueError(f"candidate for {candidate.n_cpgs} CPGs, trials have {self.base.n_cpgs}")
+        return replace(
+            self.base, periods=candidate.periods, synchronized=candidate.synchronized[1:],
+            distance_m=distance_m, max_time_s=distance_m / self.weights.slowest_speed_m_s,
+        )
+
+    def __call__(self, candidates: Sequence[Candidate], distance_m: float) -> list[float]:
+        todo = [c for c in dict.fromkeys(candidates) if (c, distance_m) not in self.results]
+        jobs = [(self.settings(c, distance_m), seed) for c in todo for seed in self.seeds]
+        results = self.runner.run(jobs)
+        self.trials += len(jobs)
+        n = len(self.seeds)
+        for i, c in enumerate(todo):
+            self.results[(c, distance_m)] = results[i * n : (i + 1) * n]
+        return [self.cost(c, distance_m) for c in candidates]
+
+    def cost(self, candidate: Candidate, distance_m: float) -> float:
+        runs = self.results[(candidate, distance_m)]
+        return sum(walk_cost(r, distance_m, self.weights) for r in runs) / len(runs)
