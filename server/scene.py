@@ -76,6 +76,18 @@ class Trace:
         return np.stack([pts[:-1], pts[1:]], axis=1)
 
 
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product of (N, 4) wxyz quaternions."""
+    aw, ax, ay, az = a.T
+    bw, bx, by, bz = b.T
+    return np.column_stack([
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    ])
+
+
 def _leg_of(mesh_name: str) -> str | None:
     parts = mesh_name.split("/")
     for leg in LEGS:
@@ -100,9 +112,7 @@ class RobotScene:
         self.root = scene.add_frame("/amosii", show_axes=False)
         urdf = yourdfpy.URDF.load(URDF_PATH)
         self.urdf = ViserUrdf(self.server, urdf, root_node_name="/amosii", mesh_color_override=HEALTHY_RGB)
-        names = self.urdf.get_actuated_joint_names()
-        # Where each URDF joint takes its angle from: the 18 leg joints, then BJ.
-        self._joint_index = np.array([LEG_JOINT_NAMES.index(n) if n in LEG_JOINT_NAMES else 18 for n in names])
+        self._init_joint_poses(urdf)
         self._leg_meshes = {leg: [m for m in self.urdf._meshes if _leg_of(m.name) == leg] for leg in LEGS}
         self._colours = {leg: None for leg in LEGS}
         self.trace = Trace()
@@ -114,6 +124,38 @@ class RobotScene:
         follow.on_update(lambda _: setattr(self, "follow", follow.value))
         self._thread = threading.Thread(target=self._run, name="viser-scene", daemon=True)
         self._thread.start()
+
+    def _init_joint_poses(self, urdf: yourdfpy.URDF) -> None:
+        """Precompute the revolute joints' frames for :meth:`_pose_joints`.
+
+        ViserUrdf.update_cfg recomputes every joint (fixed ones too) through the full
+        kinematics and a matrix-to-quaternion per joint, which costs tens of ms per frame
+        on a busy machine and holds the GIL against the control loop. A revolute joint's
+        frame only turns about its axis: its position is constant and its orientation is
+        origin * rotation(axis, q), a few numpy operations for all joints at once.
+        """
+        self.urdf.update_cfg(np.zeros(len(urdf.actuated_joint_names)))  # fixed joints, once
+        frames, origins, axes, index = [], [], [], []
+        # ViserUrdf keeps one frame per joint, in joint_map order (viser 1.1).
+        for joint, frame in zip(urdf.joint_map.values(), self.urdf._joint_frames):
+            if joint.type not in ("revolute", "continuous"):
+                continue
+            origin = np.eye(4) if joint.origin is None else joint.origin
+            frames.append(frame)
+            origins.append(tf.SO3.from_matrix(origin[:3, :3]).wxyz)
+            axes.append(np.asarray(joint.axis, dtype=float) / np.linalg.norm(joint.axis))
+            # Angle source: the 18 leg joints (LEG_JOINT_NAMES order), then BJ.
+            index.append(LEG_JOINT_NAMES.index(joint.name) if joint.name in LEG_JOINT_NAMES else 18)
+        self._joint_frames = frames
+        self._joint_origin_wxyz = np.array(origins)
+        self._joint_axes = np.array(axes)
+        self._joint_index = np.array(index)
+
+    def _pose_joints(self, angles: np.ndarray) -> None:
+        half = angles[self._joint_index] / 2.0
+        rotation = np.column_stack([np.cos(half), np.sin(half)[:, None] * self._joint_axes])
+        for frame, wxyz in zip(self._joint_frames, _quat_mul(self._joint_origin_wxyz, rotation)):
+            frame.wxyz = wxyz
 
     @staticmethod
     def _reference_segment(reset_pose: np.ndarray | None) -> np.ndarray:
@@ -144,7 +186,7 @@ class RobotScene:
         """One atomic update of the scene from one session update."""
         angles = np.append(s.joints, commands_to_joint_angles(s.motors)[18])
         with self.server.atomic():
-            self.urdf.update_cfg(angles[self._joint_index])
+            self._pose_joints(angles)
             for leg in LEGS:
                 mode = s.damage[leg]
                 if mode != self._colours[leg]:

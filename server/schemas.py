@@ -272,8 +272,9 @@ class FrameCpg(BaseModel):
 
 
 class Frame(BaseModel):
-    """One telemetry frame on ``/ws`` (``type = "frame"``), one per controller update
-    sent at the telemetry rate (stale frames dropped per client)."""
+    """One telemetry frame on ``/ws`` (``type = "frame"``): the latest controller update,
+    sent at the telemetry rate (``--telemetry-hz``, 30 by default; the same ``step`` again
+    when no update came in between; stale frames dropped per client)."""
 
     type: Literal["frame"] = "frame"
     t: float

@@ -12,6 +12,7 @@ import collections
 import concurrent.futures
 import dataclasses
 import logging
+import os
 import queue
 import threading
 import time
@@ -143,14 +144,18 @@ class LoopStats:
         self.errors = 0
         self._lock = threading.Lock()
 
-    def record(self, start: float, scheduled: float | None) -> None:
+    def record(self, start: float, scheduled: float | None, period: float | None) -> None:
+        """One update started at ``start``; it was due at ``scheduled`` (None = unpaced)."""
         with self._lock:
             self.updates += 1
             self._starts.append(start)
             while self._starts and self._starts[0] < start - self.WINDOW_S:
                 self._starts.popleft()
             if scheduled is not None:
-                self._jitter_s.append(max(0.0, start - scheduled))
+                late = max(0.0, start - scheduled)
+                self._jitter_s.append(late)
+                if late > period:
+                    self.overruns += 1
 
     def summary(self) -> dict[str, Any]:
         with self._lock:
@@ -446,13 +451,14 @@ class RobotSession:
             tap(self._latest)
 
     def _run(self) -> None:
+        _raise_priority()
         period = None if self.stats.target_hz is None else 1.0 / self.stats.target_hz
         # Unpaced and idle (paused), tick at the telemetry rate rather than spin.
         idle_s = 1.0 / self.settings.telemetry_hz
         scheduled = time.monotonic()
         while not self._stop.is_set():
             start = time.monotonic()
-            self.stats.record(start, None if period is None else scheduled)
+            self.stats.record(start, None if period is None else scheduled, period)
             try:
                 self._update()
             except Exception:  # noqa: BLE001 - log, keep the state, go on (issue 4)
@@ -464,9 +470,25 @@ class RobotSession:
                 continue
             scheduled += period
             now = time.monotonic()
-            if now > scheduled + period:
-                # More than a whole period late: count it and re-anchor instead of bursting.
-                self.stats.overruns += 1
+            if now - scheduled > MAX_CATCH_UP_S:
+                # Far behind (the process was stalled): give up the lost updates and
+                # re-anchor, rather than burst through them.
                 scheduled = now
-            else:
-                self._stop.wait(max(0.0, scheduled - now))
+            elif scheduled > now:
+                self._stop.wait(scheduled - now)
+            # else: a little late; run the next update at once to catch up.
+
+
+#: How far behind schedule the loop still catches up by running updates back to back.
+MAX_CATCH_UP_S = 0.25
+#: Nice value of the loop thread (lower = more CPU when the machine is busy).
+LOOP_NICE = -10
+
+
+def _raise_priority() -> None:
+    """Give the loop thread priority over the web threads and other processes (Linux,
+    needs the privilege; without it the loop runs at normal priority)."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), LOOP_NICE)
+    except (AttributeError, OSError) as e:
+        log.info("control loop at normal priority (%s)", e)

@@ -1,7 +1,7 @@
 """WebSocket ``/ws``: telemetry frames out, commands in (issue 4).
 
-One broadcaster task samples the session's latest update at the telemetry rate and
-serialises it once; each client holds at most one pending frame, overwritten by the next
+One broadcaster task samples the session's latest update at the telemetry rate (a steady
+stream even when the loop runs slower or is paused) and serialises each update once; each client holds at most one pending frame, overwritten by the next
 (stale frames dropped), so a slow or stalled client never slows the loop or the others.
 Commands ``{"cmd": ..., ...}`` are validated with server.schemas.WsCommand and answered
 with an ack or an error carrying the HTTP status the same REST call would get.
@@ -83,20 +83,25 @@ class Telemetry:
 
     async def _broadcast(self) -> None:
         loop = asyncio.get_running_loop()
-        last = None
+        last, text = None, None
         deadline = loop.time()
         while True:
             deadline = max(deadline + self.period_s, loop.time())
             await asyncio.sleep(deadline - loop.time())
+            if not self.clients:
+                continue
             snapshot = self.session.latest
-            if snapshot is last or not self.clients:
+            if snapshot is not last:
+                # Serialised once per update, whatever the number of clients.
+                last = snapshot
+                try:
+                    text = snapshot.frame().model_dump_json()
+                except Exception:  # noqa: BLE001 - a bad frame is logged, the stream goes on
+                    log.exception("could not serialise a telemetry frame")
+                    text = None
+            if text is None:
                 continue
-            last = snapshot
-            try:
-                text = snapshot.frame().model_dump_json()
-            except Exception:  # noqa: BLE001 - a bad frame is logged, the stream goes on
-                log.exception("could not serialise a telemetry frame")
-                continue
+            # Every tick, new update or not: a steady telemetry rate (``step`` tells repeats).
             for client in self.clients:
                 client.offer_frame(text)
 

@@ -144,9 +144,10 @@ def test_reset_returns_to_origin_and_keeps_settings(client):
     client.put("/api/legs/LM/damage", json={"mode": "ctr_locked"})
     client.post("/api/start")
     wait_for(lambda: state(client), lambda s: s["t"] > 1.0)
+    client.post("/api/pause")  # so the state read next is the reset one, however slow the machine
     assert client.post("/api/reset").status_code == 200
     s = state(client)
-    assert s["t"] < 0.5
+    assert s["t"] == 0.0 and s["step"] == 0
     assert abs(s["pose"]["x"]) < 0.02 and abs(s["pose"]["y"]) < 0.02
     assert abs(s["odometry"]["distance_m"]) < 0.02
     assert (s["cpgs"][1]["period"], s["cpgs"][1]["synchronized"]) == (6, False)
