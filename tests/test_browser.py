@@ -131,9 +131,8 @@ def fresh(server):
 def test_page_loads_offline_without_errors(browser, fresh):
     page, problems = open_dashboard(browser, fresh, view3d=True)
     # The 3D view is the viser page on its own loopback port, and it connects.
-    viser = page.frame_locator("#viser")
-    expect(viser.locator("body")).to_be_visible(timeout=15_000)
-    assert urlsplit(page.locator("#viser").get_attribute("src")).port == fresh.viser_port
+    expect(page.locator("#viser")).to_have_attribute("src", f"http://127.0.0.1:{fresh.viser_port}/", timeout=10_000)
+    expect(page.frame_locator("#viser").locator("canvas").first).to_be_visible(timeout=20_000)
     # Every panel is there and labelled.
     for heading in ("CPGs", "Legs", "3D robot", "CPG output x₁", "Motor neurons", "Trajectory, top view", "Gait diagram"):
         expect(page.get_by_role("heading", name=heading)).to_be_visible()
