@@ -35,6 +35,13 @@ DAMAGE_RGB = {
     LegDamage.UNPOWERED: (0.9, 0.15, 0.15),
 }
 TRACE_RGB = (0.1, 0.45, 0.95)
+
+
+def rgb255(rgb: tuple[float, float, float]) -> tuple[int, int, int]:
+    """A mesh's ``color`` is assigned as 0..255 ints (viser casts only at creation)."""
+    return tuple(int(round(c * 255)) for c in rgb)
+
+
 REFERENCE_RGB = (0.2, 0.7, 0.3)
 #: Trace length in points; the trace keeps the most recent ones.
 TRACE_POINTS = 2000
@@ -192,7 +199,7 @@ class RobotScene:
                 if mode != self._colours[leg]:
                     self._colours[leg] = mode
                     for mesh in self._leg_meshes[leg]:
-                        mesh.color = HEALTHY_RGB if mode is None else DAMAGE_RGB[mode]
+                        mesh.color = rgb255(HEALTHY_RGB if mode is None else DAMAGE_RGB[mode])
             if s.pose is None:
                 return
             position = s.pose[:3]

@@ -13,7 +13,8 @@ import httpx
 import pytest
 import websockets
 
-from live_server import REPO, LiveServer
+import numpy as np
+from live_server import REPO, LiveServer, free_port
 
 
 @pytest.fixture(scope="module")
@@ -94,3 +95,59 @@ def test_ctrl_c_stops_cleanly(tmp_path):
     for port in (s.port, s.viser_port):
         with socket.socket() as sock:
             sock.bind(("127.0.0.1", port))
+
+
+def test_the_same_server_drives_the_real_robot_protocol(tmp_path):
+    """--backend mboard on the MBoard emulator's pty: what the robot cannot measure is null."""
+    emulator = subprocess.Popen([sys.executable, "-m", "server.cli", "mboard-emulator"], cwd=REPO,
+                                stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        device = emulator.stdout.readline().split()[1]
+        with LiveServer(tmp_path, "--backend", "mboard", "--device", device) as server, server.client() as api:
+            assert api.get("/api/health").json() == {"status": "ok", "backend": "mboard", "connected": True}
+            assert api.post("/api/start").status_code == 200
+            r = api.put("/api/legs/LH/damage", json={"mode": "unpowered"})
+            assert r.status_code == 409 and "unpowered" in r.json()["detail"]
+            assert api.put("/api/legs/LH/damage", json={"mode": "lifted"}).status_code == 200
+            frame, _ = asyncio.run(_first_frame_where(server.ws_url, lambda f: f["step"] > 5, 5.0))
+            assert frame["connected"] and frame["legs"]["LH"] == "lifted"
+            assert frame["joints_measured"] is False and len(frame["joints"]) == 18  # commanded angles
+            assert frame["pose"] is None and frame["odometry"] is None
+            assert len(frame["contacts"]) == 6
+            state = api.get("/api/state").json()
+            assert state["pose"] is None and state["loop"]["errors"] == 0
+            assert api.get("/api/config").json()["speed"] == 1.0
+    finally:
+        emulator.stdin.close()
+        emulator.terminate()
+        emulator.wait(10)
+
+
+def test_scene_follows_the_robot_without_creating_nodes(tmp_path):
+    """The 3D view on a real session: joints, pose, damage colours, trace; one fixed node set."""
+    from server.backends.base import LegDamage
+    from server.scene import DAMAGE_RGB, HEALTHY_RGB, RobotScene, rgb255
+    from server.session import RobotSession
+    from server.settings import Settings
+
+    session = RobotSession(Settings(data_dir=tmp_path, viser_port=None))
+    scene = RobotScene(session, "127.0.0.1", free_port(), rate_hz=30.0)
+    try:
+        scene._stop.set()  # drive render() by hand, frame by frame
+        scene._thread.join()
+        nodes = set(scene.server.scene._handle_from_node_name)
+        session.cmd_set_damage("RF", LegDamage.CTR_LOCKED)()
+        session.cmd_start()()
+        for _ in range(200):
+            session._update()
+            scene.render(session.latest)
+        assert set(scene.server.scene._handle_from_node_name) == nodes
+        assert scene.trace.count > 2  # the robot walked and left a trace
+        np.testing.assert_allclose(scene.root.position, session.latest.pose[:3], atol=1e-6)
+        colours = {leg: {tuple(int(c) for c in m.color) for m in meshes} for leg, meshes in scene._leg_meshes.items()}
+        assert colours["RF"] == {rgb255(DAMAGE_RGB[LegDamage.CTR_LOCKED])}
+        assert colours["LM"] == {rgb255(HEALTHY_RGB)}
+        assert all(scene._leg_meshes[leg] for leg in colours)
+    finally:
+        scene.close()
+        session.robot.close()
