@@ -131,7 +131,8 @@ def fresh(server):
 def test_page_loads_offline_without_errors(browser, fresh):
     page, problems = open_dashboard(browser, fresh, view3d=True)
     # The 3D view is the viser page on its own loopback port, and it connects.
-    expect(page.locator("#viser")).to_have_attribute("src", f"http://127.0.0.1:{fresh.viser_port}/", timeout=10_000)
+    # From the other loopback name: its own renderer process (web/js/main.js view3dUrl).
+    expect(page.locator("#viser")).to_have_attribute("src", f"http://localhost:{fresh.viser_port}/", timeout=10_000)
     expect(page.frame_locator("#viser").locator("canvas").first).to_be_visible(timeout=20_000)
     # Every panel is there and labelled.
     for heading in ("CPGs", "Legs", "3D robot", "CPG output x₁", "Motor neurons", "Trajectory, top view", "Gait diagram"):

@@ -86,6 +86,15 @@ $("viser-toggle").addEventListener("click", () => {
   show3d();
 });
 
+// On loopback the view is loaded from the other name of this machine (127.0.0.1 <-> localhost):
+// a different site gets its own renderer process, so the 3D view's rendering cannot starve
+// this page's main thread (measured in headless Chromium with software WebGL: telemetry at
+// the page fell from 29 to 2.4 frames/s with a same-site iframe, 29 with this).
+function view3dUrl(port) {
+  const other = { "127.0.0.1": "localhost", localhost: "127.0.0.1" }[location.hostname];
+  return `${location.protocol}//${other || location.hostname}:${port}/`;
+}
+
 function show3d() {
   const port = app.config ? app.config.viser_port : null;
   const on = localStorage.getItem(VIEW3D_KEY) !== "off";
@@ -98,10 +107,10 @@ function show3d() {
   if (port === null || !on) {
     frame.removeAttribute("src");
     frame.hidden = true;
-    if (port !== null) link.href = `${location.protocol}//${location.hostname}:${port}/`;
+    if (port !== null) link.href = view3dUrl(port);
     return;
   }
-  const url = `${location.protocol}//${location.hostname}:${port}/`;
+  const url = view3dUrl(port);
   frame.hidden = false;
   if (frame.getAttribute("src") !== url) frame.src = url;
   link.href = url;
