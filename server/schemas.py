@@ -111,6 +111,13 @@ class DrivePut(Strict):
     direction: Direction
 
 
+class SpeedPut(Strict):
+    """``PUT /api/speed``: the simulator's wall-clock speed factor, live."""
+
+    speed: Annotated[float, Field(gt=0, le=1000)] | None
+    """None = as fast as possible."""
+
+
 class ExperimentName(str, enum.Enum):
     FIG10 = "fig10"
     FIG12 = "fig12"
@@ -329,12 +336,16 @@ class WsSetDrive(WsCommandBase, DrivePut):
     cmd: Literal["set_drive"]
 
 
+class WsSetSpeed(WsCommandBase, SpeedPut):
+    cmd: Literal["set_speed"]
+
+
 class WsSimple(WsCommandBase):
     cmd: Literal["start", "pause", "reset", "estop", "clear_estop"]
 
 
 WsCommand = Annotated[
-    WsSetCpg | WsSetNetwork | WsSetGait | WsSetDamage | WsSetDrive | WsSimple,
+    WsSetCpg | WsSetNetwork | WsSetGait | WsSetDamage | WsSetDrive | WsSetSpeed | WsSimple,
     Field(discriminator="cmd"),
 ]
 

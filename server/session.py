@@ -180,6 +180,8 @@ class RobotSession:
         self.settings = settings
         self.robot = robot if robot is not None else open_robot(settings)
         self.ctrl = LocomotionController(n_cpgs=settings.n_cpgs)
+        self.speed = settings.speed if settings.backend == "sim" else 1.0
+        """Wall-clock speed factor (None = as fast as possible); the real robot runs at 1."""
         self.stats = LoopStats(settings.target_wall_hz)
         self._commands: queue.SimpleQueue[tuple[Callable[[], str], concurrent.futures.Future]] = queue.SimpleQueue()
         self._taps: list[Callable[[Snapshot], None]] = []
@@ -280,6 +282,16 @@ class RobotSession:
             self.ctrl.set_drive(direction.value)
             self.drive = direction
             return f"drive {direction.value}"
+
+        return run
+
+    def cmd_set_speed(self, speed: float | None) -> Callable[[], str]:
+        def run() -> str:
+            if self.settings.backend != "sim":
+                raise Conflict("the real robot runs in real time: its speed cannot change")
+            self.speed = speed
+            self.stats.target_hz = None if speed is None else self.settings.rate_hz * speed
+            return f"speed {'max' if speed is None else f'{speed:g}x'}"
 
         return run
 
@@ -452,11 +464,14 @@ class RobotSession:
 
     def _run(self) -> None:
         _raise_priority()
-        period = None if self.stats.target_hz is None else 1.0 / self.stats.target_hz
         # Unpaced and idle (paused), tick at the telemetry rate rather than spin.
         idle_s = 1.0 / self.settings.telemetry_hz
         scheduled = time.monotonic()
+        paced_hz = self.stats.target_hz
         while not self._stop.is_set():
+            if self.stats.target_hz != paced_hz:  # the speed changed: a new schedule from now
+                paced_hz, scheduled = self.stats.target_hz, time.monotonic()
+            period = None if paced_hz is None else 1.0 / paced_hz
             start = time.monotonic()
             self.stats.record(start, None if period is None else scheduled, period)
             try:

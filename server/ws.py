@@ -21,7 +21,7 @@ from pydantic import TypeAdapter, ValidationError
 
 from server.api.deps import COMMAND_TIMEOUT_S, token_ok
 from server.schemas import (
-    WsAck, WsCommand, WsError, WsSetCpg, WsSetDamage, WsSetDrive, WsSetGait, WsSetNetwork, WsSimple,
+    WsAck, WsCommand, WsError, WsSetCpg, WsSetDamage, WsSetDrive, WsSetGait, WsSetNetwork, WsSetSpeed, WsSimple,
 )
 from server.session import CommandError, RobotSession
 
@@ -130,6 +130,8 @@ def session_command(session: RobotSession, cmd: WsCommand) -> Callable[[], str]:
         return session.cmd_set_damage(cmd.leg, cmd.mode)
     if isinstance(cmd, WsSetDrive):
         return session.cmd_set_drive(cmd.direction)
+    if isinstance(cmd, WsSetSpeed):
+        return session.cmd_set_speed(cmd.speed)
     assert isinstance(cmd, WsSimple)
     return {
         "start": session.cmd_start,

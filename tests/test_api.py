@@ -119,6 +119,18 @@ def test_drive(client):
     assert client.put("/api/drive", json={"direction": "forward"}).status_code == 200
 
 
+def test_speed_changes_the_pace_live(client):
+    assert client.put("/api/speed", json={"speed": 8}).json()["detail"] == "speed 8x"
+    assert client.get("/api/config").json()["speed"] == 8.0
+    assert state(client)["loop"]["target_hz"] == 160.0
+    assert client.put("/api/speed", json={"speed": None}).status_code == 200
+    assert state(client)["loop"]["target_hz"] is None
+    r = client.put("/api/speed", json={"speed": 0})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"][:2] == ["body", "speed"]
+    assert client.put("/api/speed", json={"speed": 4}).status_code == 200
+    assert state(client)["loop"]["target_hz"] == 80.0
+
+
 def test_estop_holds_posture_and_is_latched(client):
     client.post("/api/start")
     wait_for(lambda: state(client), lambda s: s["running"])

@@ -117,6 +117,7 @@ def test_the_same_server_drives_the_real_robot_protocol(tmp_path):
             state = api.get("/api/state").json()
             assert state["pose"] is None and state["loop"]["errors"] == 0
             assert api.get("/api/config").json()["speed"] == 1.0
+            assert api.put("/api/speed", json={"speed": 2}).status_code == 409
     finally:
         emulator.stdin.close()
         emulator.terminate()

@@ -44,6 +44,7 @@ MUTATIONS = [
     ("PUT", "/api/legs/RF/damage", {"mode": "lifted"}),
     ("DELETE", "/api/legs/RF/damage", None),
     ("PUT", "/api/drive", {"direction": "left"}),
+    ("PUT", "/api/speed", {"speed": 2}),
     ("POST", "/api/recordings", {}),
     ("DELETE", "/api/recordings/x", None),
     ("POST", "/api/experiments", {"name": "custom"}),

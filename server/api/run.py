@@ -1,11 +1,11 @@
-"""Run control: start, pause, reset, emergency stop (latched until cleared)."""
+"""Run control: start, pause, reset, emergency stop (latched until cleared), speed."""
 
 from __future__ import annotations
 
 from fastapi import APIRouter, Depends
 
 from server.api.deps import MUTATION_RESPONSES, get_session, require_token, run_command
-from server.schemas import Ack
+from server.schemas import Ack, SpeedPut
 from server.session import RobotSession
 
 router = APIRouter(prefix="/api", tags=["run"], dependencies=[Depends(require_token)],
@@ -37,3 +37,9 @@ async def estop(session: RobotSession = Depends(get_session)) -> Ack:
 @router.delete("/estop", response_model=Ack)
 async def clear_estop(session: RobotSession = Depends(get_session)) -> Ack:
     return Ack(detail=await run_command(session, session.cmd_clear_estop()))
+
+
+@router.put("/speed", response_model=Ack, responses={409: {"description": "the real robot runs in real time"}})
+async def set_speed(body: SpeedPut, session: RobotSession = Depends(get_session)) -> Ack:
+    """The simulator's speed factor (null = as fast as possible); the loop re-paces at once."""
+    return Ack(detail=await run_command(session, session.cmd_set_speed(body.speed)))

@@ -40,7 +40,7 @@ def config(request: Request) -> Config:
         backend=settings.backend,
         viser_port=request.app.state.viser_port,
         target_hz=settings.rate_hz,
-        speed=settings.speed if settings.backend == "sim" else 1.0,
+        speed=request.app.state.session.speed,
         telemetry_hz=settings.telemetry_hz,
         token_required=settings.token is not None,
         version=_version(),
