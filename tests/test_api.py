@@ -214,3 +214,23 @@ def test_an_update_that_raises_is_logged_and_the_loop_goes_on(client):
     step = s["step"]
     assert wait_for(lambda: state(client), lambda s: s["step"] > step + 5)["step"] > step + 5
     assert client.get("/api/health").json()["status"] == "ok"
+
+
+def test_lifespan_stops_every_thread_and_port_it_started(tmp_path):
+    import socket
+    import threading
+
+    from live_server import free_port
+
+    before = set(threading.enumerate())
+    viser_port = free_port()
+    settings = Settings(data_dir=tmp_path, viser_port=viser_port)
+    with TestClient(create_app(settings)) as c:
+        assert c.get("/api/config").json()["viser_port"] == viser_port
+        assert c.post("/api/start").status_code == 200
+        started = set(threading.enumerate()) - before
+        assert {"robot-loop", "recorder", "experiments", "viser-scene"} <= {t.name for t in started}
+    leftover = wait_for(lambda: [t for t in started if t.is_alive()], lambda alive: not alive)
+    assert not leftover, [t.name for t in leftover]
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", viser_port))
