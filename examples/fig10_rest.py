@@ -4,7 +4,7 @@ amosii.md §9: the CTr joints of LM, RF and RH fixed (the legs support but canno
 the master (front) and hind CPGs at period 8; the middle CPG at 4, 5, 6 and 8
 (synchronized). For each, the robot walks from the origin until it has advanced
 ``--distance`` along its heading at reset, and the lateral deviation there is printed
-(positive = left). Standard library only.
+(positive = left; at exactly 2 m the server's own crossing measure). Standard library only.
 
     hexapod-cpg serve --speed max &
     python examples/fig10_rest.py --distance 2.0
@@ -59,7 +59,10 @@ def walk(api: Api, middle_period: int, distance_m: float, max_time_s: float) -> 
             break
         time.sleep(0.05)
     api.call("POST", "/api/pause")
-    return {"t": state["t"], **odometry}
+    # The server measures the deviation exactly where the path crossed 2 m (the paper's
+    # measure); for other distances, where the robot was when we looked.
+    at = odometry["deviation_at_target_m"]
+    return {"t": state["t"], **odometry, "lateral_deviation_m": odometry["lateral_deviation_m"] if at is None else at}
 
 
 def main(argv: list[str] | None = None) -> int:

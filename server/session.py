@@ -16,7 +16,7 @@ import os
 import queue
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
@@ -82,7 +82,6 @@ class Snapshot:
     odometry: dict[str, Any] | None
     reset_pose: np.ndarray | None
     """Pose at the last reset: the start of the straight reference line."""
-    wall_time: float = field(default_factory=time.monotonic)
 
     def pose_model(self) -> Pose | None:
         if self.pose is None:
@@ -424,7 +423,7 @@ class RobotSession:
         self._latest = dataclasses.replace(
             self._latest, running=False, estop=self.estop, drive=self.drive,
             network=len(self.ctrl.cpg_status()), cpgs=self.ctrl.cpg_status(),
-            damage=dict(self.damage), wall_time=time.monotonic())
+            damage=dict(self.damage))
         for tap in self._taps:
             tap(self._latest)
 
