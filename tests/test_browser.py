@@ -139,6 +139,12 @@ def test_page_loads_offline_without_errors(browser, fresh):
         expect(page.get_by_role("heading", name=heading)).to_be_visible()
     expect(page.locator("#cpg-list .cpg")).to_have_count(3)
     expect(page.get_by_role("button", name="STOP")).to_be_visible()
+    # Every control has a name a screen reader (and a test) can find it by.
+    unnamed = page.evaluate("""() => [...document.querySelectorAll('button, select, input, textarea, [role=button]')]
+        .filter((el) => !el.closest('[hidden]'))
+        .filter((el) => !(el.getAttribute('aria-label') || el.labels?.length || el.textContent.trim()))
+        .map((el) => el.outerHTML.slice(0, 80))""")
+    assert unnamed == []
     time.sleep(3)  # let the viser client finish loading its assets
     # The switch turns the 3D view off and on again.
     switch = page.get_by_role("button", name="3D view")
@@ -159,8 +165,14 @@ def test_clicking_a_leg_and_a_damage_mode_changes_the_server_state(browser, fres
     wait_for(lambda: api_state(fresh)["legs"]["RH"]["damage"] == "ctr_locked", 5)
     # The top view marks it from the telemetry.
     expect(page.locator('#legs-svg [data-leg="RH"]')).to_have_attribute("data-damage", "ctr_locked")
-    # Keyboard: Tab-focus another leg, Enter selects it, then "Lifted".
-    page.locator('#legs-svg [data-leg="LF"]').focus()
+    # Keyboard: Tab reaches the legs; Enter selects one, then "Lifted".
+    page.locator("body").focus()
+    for _ in range(80):
+        page.keyboard.press("Tab")
+        if page.evaluate("document.activeElement.dataset.leg") == "LF":
+            break
+    else:
+        pytest.fail("Tab never reached leg LF")
     page.keyboard.press("Enter")
     expect(page.locator("#leg-selected")).to_contain_text("LF")
     page.get_by_role("button", name="Lifted").focus()

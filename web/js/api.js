@@ -22,9 +22,13 @@ function errorMessage(data, response) {
 // A server started with --token wants it on every mutation; asked once per browser tab.
 const TOKEN_KEY = "hexapod-cpg-token";
 
+export function savedToken() {
+  return sessionStorage.getItem(TOKEN_KEY);
+}
+
 async function request(method, path, body) {
   const init = { method, headers: {} };
-  const token = sessionStorage.getItem(TOKEN_KEY);
+  const token = savedToken();
   if (token) init.headers.authorization = `Bearer ${token}`;
   if (body !== undefined) {
     init.headers["content-type"] = "application/json";
@@ -59,6 +63,7 @@ export async function api(method, path, body) {
 
 // Reconnects by itself (server restarts, network blips) with a capped back-off.
 export class Telemetry {
+  // url: a function, called at every (re)connect, so a token entered meanwhile is used.
   constructor(url, { onFrame, onMessage, onStatus }) {
     this.url = url;
     this.onFrame = onFrame;
@@ -78,7 +83,7 @@ export class Telemetry {
 
   connect() {
     this.onStatus("connecting");
-    const ws = new WebSocket(this.url);
+    const ws = new WebSocket(this.url());
     this.ws = ws;
     ws.onopen = () => {
       this.retryDelayMs = 250;

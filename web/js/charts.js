@@ -173,7 +173,7 @@ export function drawGaitDiagram(canvas, rows, columns) {
     }
   });
   ctx.fillStyle = AXIS; ctx.textAlign = "right"; ctx.textBaseline = "top";
-  ctx.fillText(`last ${columns} controller updates → now`, pad.l + pw, pad.t + ph + 5);
+  ctx.fillText(pw > 360 ? `last ${columns} controller updates → now` : `${columns} updates → now`, pad.l + pw, pad.t + ph + 5);
   ctx.textAlign = "left";
   ctx.fillStyle = "#3b6fd8"; ctx.fillRect(pad.l, pad.t + ph + 7, 10, 8);
   ctx.fillStyle = AXIS; ctx.fillText("stance", pad.l + 13, pad.t + ph + 5);

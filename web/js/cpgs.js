@@ -95,6 +95,12 @@ export class CpgPanel {
       this.build(cpgs);
     }
     if (!this.app.pending.isHeld("network")) this.showNetwork(cpgs.length);
+    // A preset is "on" while every CPG runs at its period with all clients synchronized.
+    const uniform = cpgs.every((c) => c.role === "master" || c.synchronized);
+    for (const b of document.querySelectorAll("#gait-presets [data-gait]")) {
+      const g = GAITS.find((x) => x.gait === b.dataset.gait);
+      b.setAttribute("aria-pressed", String(uniform && cpgs.length > 0 && cpgs[0].period === g.period));
+    }
     cpgs.forEach((c, i) => {
       const v = this.cards[i];
       v.name.innerHTML = `<span class="title"></span> <span class="badge role"></span><div class="legs"></div>`;

@@ -1,7 +1,7 @@
 // Dashboard entry point: one telemetry connection, a short history of frames, and the panels
 // that draw them. Panels only read frames and send REST requests; none keeps its own truth.
 
-import { api, Telemetry } from "./api.js";
+import { api, savedToken, Telemetry } from "./api.js";
 import { PendingEdits } from "./model.js";
 import { FrameHistory } from "./history.js";
 import { CpgPanel } from "./cpgs.js";
@@ -146,7 +146,11 @@ function onMessage(msg) {
   if (msg && msg.type === "error") toast(`server: ${typeof msg.detail === "string" ? msg.detail : JSON.stringify(msg.detail)}`, "error");
 }
 
-const wsUrl = `${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws`;
+function wsUrl() {
+  const token = savedToken();
+  const query = token ? `?token=${encodeURIComponent(token)}` : "";
+  return `${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws${query}`;
+}
 app.telemetry = new Telemetry(wsUrl, { onFrame, onMessage, onStatus: setConnection });
 
 // Tabs: arrow keys move between them (WAI-ARIA tabs pattern).
