@@ -77,9 +77,12 @@ def test_bad_commands_are_clipped_never_nan(robot):
         robot.set_damage("RF", "broken")
 
 
-def test_constructor_rejects_bad_steps():
+def test_physics_step_divides_the_control_period():
     with pytest.raises(ValueError, match="multiple"):
         SimRobot(control_dt_s=0.05, physics_dt_s=0.03)
+    with SimRobot(control_dt_s=1 / 30) as r:  # any rate works: the step is chosen <= 0.01 s
+        assert r.substeps == 4 and r.physics_dt_s * r.substeps == pytest.approx(1 / 30)
+        assert r.apply(standing_commands()).t == pytest.approx(1 / 30)
 
 
 def test_healthy_tripod_walks_forward(robot):

@@ -46,6 +46,8 @@ BACKBONE_TORQUE_NM = 3 * LEG_TORQUE_NM
 #: Pose a ``lifted`` leg is held in: TC centred, femur fully raised, tibia about
 #: horizontal, so the foot is about 0.1 m above the ground in every gait.
 LIFTED_POSE_RAD = (0.0, math.radians(-75.0), math.radians(80.0))
+#: Longest physics step chosen automatically: the original simulator's (§7).
+MAX_PHYSICS_DT_S = 0.01
 #: Time the robot stands still in :meth:`SimRobot.reset` to settle onto its feet.
 SETTLE_S = 0.5
 
@@ -90,8 +92,8 @@ class SimRobot:
 
     - ``seed`` (0): seed of the first :meth:`reset`; it only matters with a perturbation.
     - ``control_dt_s`` (0.05): robot time per controller update (20 Hz, see module doc).
-    - ``physics_dt_s`` (0.01): fixed physics step, the original simulator's (§7); must
-      divide ``control_dt_s``. Gait speeds agree with 1/240 s within 2 % (docs/simulation.md).
+    - ``physics_dt_s`` (None): fixed physics step; None picks the largest step up to the
+      original simulator's 0.01 s (§7) that divides ``control_dt_s`` (0.01 s at 20 Hz). Gait speeds agree with 1/240 s within 2 % (docs/simulation.md).
     - ``gui`` (False): open the PyBullet GUI instead of DIRECT.
     - ``friction`` (1.0): Coulomb friction of foot and floor (PyBullet multiplies the two;
       the floor is 1.0, so this is the effective coefficient).
@@ -106,7 +108,7 @@ class SimRobot:
         *,
         seed: int = 0,
         control_dt_s: float = 0.05,
-        physics_dt_s: float = 0.01,
+        physics_dt_s: float | None = None,
         gui: bool = False,
         friction: float = 1.0,
         servo_gain_per_s: float = 20.0,
@@ -115,8 +117,12 @@ class SimRobot:
         perturbation: PerturbationSpec | None = None,
         urdf_path: Path = URDF_PATH,
     ) -> None:
+        if not control_dt_s > 0:
+            raise ValueError("control_dt_s must be positive")
+        if physics_dt_s is None:
+            physics_dt_s = control_dt_s / math.ceil(control_dt_s / MAX_PHYSICS_DT_S - 1e-9)
         substeps = control_dt_s / physics_dt_s
-        if physics_dt_s <= 0 or control_dt_s <= 0 or abs(substeps - round(substeps)) > 1e-6:
+        if not physics_dt_s > 0 or abs(substeps - round(substeps)) > 1e-6:
             raise ValueError("control_dt_s must be a positive whole multiple of physics_dt_s")
         if not friction > 0:
             raise ValueError("friction must be positive")
