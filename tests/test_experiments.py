@@ -50,6 +50,10 @@ def test_experiment_names_and_errors():
         run_experiment("custom")
     with pytest.raises(ValueError, match="trials"):
         run_experiment("gaits", trials=0)
+    with pytest.raises(ValueError, match="overrides"):
+        conditions_for("fig12", overrides={"speed": 2})
+    with pytest.raises(ValueError, match="distance_m"):
+        conditions_for("fig12", overrides={"distance_m": 0})
 
 
 def test_custom_run_writes_every_output(tmp_path):

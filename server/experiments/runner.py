@@ -88,6 +88,9 @@ def conditions_for(name: str, settings: dict | TrialSettings | None = None, over
     else:
         raise ValueError(f"experiment: unknown {name!r} (known: {', '.join(EXPERIMENTS)})")
     if overrides:
+        unknown = set(overrides) - set(TrialSettings.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"overrides: unknown field(s) {', '.join(sorted(unknown))}")
         conditions = {label: replace(s, **overrides) for label, s in conditions.items()}
     return conditions
 
