@@ -192,6 +192,18 @@ def test_ws_frames_follow_the_schema_and_commands_are_acked(client):
         assert frame["cpgs"][2]["period"] == 9
 
 
+def test_a_recording_stops_by_itself_after_its_duration(client):
+    client.post("/api/start")
+    rec = client.post("/api/recordings", json={"name": "short", "max_duration_s": 0.5})
+    assert rec.status_code == 201, rec.text
+    done = wait_for(lambda: client.get(f"/api/recordings/{rec.json()['id']}").json(), lambda r: not r["active"])
+    assert not done["active"] and 9 <= done["rows"] <= 12  # 0.5 s of robot time at 20 updates/s
+    lines = client.get(done["csv_url"]).text.strip().splitlines()
+    assert len(lines) == done["rows"] + 1 and lines[0].startswith("t_s,step,")
+    assert client.get("/api/recordings/nope").status_code == 404
+    assert client.post("/api/recordings", json={"max_duration_s": -1}).status_code == 422
+
+
 def test_an_update_that_raises_is_logged_and_the_loop_goes_on(client):
     session = client.app.state.session
     client.post("/api/start")

@@ -14,7 +14,7 @@ import pytest
 import websockets
 
 import numpy as np
-from live_server import REPO, LiveServer, free_port
+from live_server import REPO, LiveServer, free_port, stalled_client
 
 
 @pytest.fixture(scope="module")
@@ -49,7 +49,7 @@ def test_rest_changes_appear_in_ws_telemetry_within_a_second(server):
         api.delete("/api/legs/RM/damage")
 
 
-def test_frames_arrive_at_20_hz_or_more(server):
+def test_frames_arrive_at_20_hz_or_more_beside_a_stalled_client(server):
     async def count(duration_s: float) -> int:
         async with websockets.connect(server.ws_url) as ws:
             await ws.recv()
@@ -59,7 +59,13 @@ def test_frames_arrive_at_20_hz_or_more(server):
                 n += 1
             return n
 
-    assert asyncio.run(count(1.0)) >= 20
+    stalled = stalled_client(server.port)  # shakes hands, never reads
+    try:
+        assert asyncio.run(count(2.0)) >= 40
+        state = httpx.get(f"{server.url}/api/state").json()
+        assert state["loop"]["errors"] == 0
+    finally:
+        stalled.close()
 
 
 def test_viser_serves_the_3d_view(server):
