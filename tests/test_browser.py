@@ -232,6 +232,11 @@ def test_two_pages_stay_in_sync(browser, fresh):
     state = api_state(fresh)
     assert state["network"] == 6 and state["drive"] == "left"
     assert state["cpgs"][1]["synchronized"] is False and state["cpgs"][1]["period"] == 5
+    # The e-stop from A's keyboard shows in B; B clears it, A sees that.
+    a.keyboard.press("Space")
+    expect(b.locator("#estop-banner")).to_be_visible(timeout=3_000)
+    b.get_by_role("button", name="Clear e-stop").click()
+    expect(a.locator("#estop-banner")).to_be_hidden(timeout=3_000)
     # A gait preset in A resynchronizes everything in B.
     a.get_by_role("button", name="tetrapod (5)").click()
     expect(b.locator('#cpg-list .cpg[data-cpg="1"] [data-role="sync"]')).to_have_attribute("aria-pressed", "true", timeout=3_000)

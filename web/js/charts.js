@@ -36,7 +36,7 @@ function formatTick(v, step) {
 // traces: [{points: [[x, y], ...] in m, colour, label}]; current: {x, y, yaw} or null.
 // x (forward at reset) to the right, y (left) up, equal scale on both axes.
 export function drawTrajectories(canvas, traces, {
-  current = null, referenceLengthM = 2.0, xLabel = "x (m, forward at reset)", yLabel = "y (m, left)",
+  current = null, referenceLengthM = 2.0, xLabel = "x (m, forward at reset)", yLabel = "y (m, left)", note = "",
 } = {}) {
   const { ctx, w, h } = setupCanvas(canvas);
   const pad = { l: 44, r: 12, t: 10, b: 30 };
@@ -90,6 +90,10 @@ export function drawTrajectories(canvas, traces, {
     ctx.lineTo(px + 6 * Math.cos(a + 2.5), py - 6 * Math.sin(a + 2.5));
     ctx.lineTo(px + 6 * Math.cos(a - 2.5), py - 6 * Math.sin(a - 2.5));
     ctx.closePath(); ctx.fill();
+  }
+  if (note) {
+    ctx.fillStyle = AXIS; ctx.textAlign = "center"; ctx.textBaseline = "middle";
+    ctx.fillText(note, pad.l + pw / 2, pad.t + ph / 3);
   }
   const labelled = traces.filter((t) => t.label);
   labelled.forEach((tr, i) => {

@@ -105,6 +105,8 @@ export class LivePlots {
 
     this.renderGait(h, f);
     this.renderTrajectory(h, f);
+    // design.md: what a backend cannot measure it says; so does the page.
+    $("joints-source").textContent = f.joints_measured ? "measured joint angles" : "commanded joint angles (the robot reports none)";
   }
 
   renderGait(h, f) {
@@ -129,6 +131,7 @@ export class LivePlots {
     const pose = f.pose;
     drawTrajectories(this.trajectory, [{ points: h.path, colour: "#2563eb" }], {
       current: pose && Number.isFinite(pose.x) ? pose : null,
+      note: pose ? "" : "this backend does not measure the body pose",
     });
     const o = f.odometry || {};
     const fmt = (v, digits, unit) => (typeof v === "number" ? `${v.toFixed(digits)} ${unit}` : "—");
