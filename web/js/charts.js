@@ -150,8 +150,10 @@ export function drawBars(canvas, groups, { yLabel = "lateral deviation (cm)" } =
   ctx.strokeStyle = AXIS; ctx.beginPath(); ctx.moveTo(pad.l, Y(0)); ctx.lineTo(pad.l + pw, Y(0)); ctx.stroke();
 }
 
-// rows: [{label, stance: [bool|null]}], one column per controller update, newest right.
-// Stance filled as in the paper's Fig. 4, swing white; unknown (not measured) hatched grey.
+// rows: [{label, stance: [true | false | null | undefined]}], one column per controller
+// update, newest right. Stance filled as in the paper's Fig. 4, swing white, null (not
+// measured by this backend) grey, undefined (before the page's first frame) left empty.
+const GAIT_FILL = { true: "#3b6fd8", null: "#c3cad4" };
 export function drawGaitDiagram(canvas, rows, columns) {
   const { ctx, w, h } = setupCanvas(canvas);
   const pad = { l: 34, r: 8, t: 4, b: 22 };
@@ -162,18 +164,16 @@ export function drawGaitDiagram(canvas, rows, columns) {
     ctx.fillStyle = "#1d2430"; ctx.textAlign = "right"; ctx.textBaseline = "middle";
     ctx.fillText(row.label, pad.l - 6, y + rowH / 2);
     ctx.strokeStyle = GRID; ctx.strokeRect(pad.l, y + 1, pw, rowH - 2);
-    const offset = columns - row.stance.length;
-    let runStart = -1, runValue;
-    // Draw runs of equal values as one rectangle each: crisp edges, few draw calls.
-    for (let i = 0; i <= row.stance.length; i++) {
-      const v = i < row.stance.length ? row.stance[i] : undefined;
-      if (i === row.stance.length || v !== runValue) {
-        if (runStart >= 0 && runValue !== false) {
-          ctx.fillStyle = runValue === true ? "#3b6fd8" : "#d6dce4";
-          ctx.fillRect(pad.l + (offset + runStart) * colW, y + 2, (i - runStart) * colW, rowH - 4);
-        }
-        runStart = i; runValue = v;
+    // Runs of equal values as one rectangle each: crisp edges, few draw calls.
+    let start = 0;
+    for (let i = 1; i <= row.stance.length; i++) {
+      if (i < row.stance.length && row.stance[i] === row.stance[start]) continue;
+      const fill = GAIT_FILL[String(row.stance[start])];
+      if (fill) {
+        ctx.fillStyle = fill;
+        ctx.fillRect(pad.l + start * colW, y + 2, (i - start) * colW, rowH - 4);
       }
+      start = i;
     }
   });
   ctx.fillStyle = AXIS; ctx.textAlign = "right"; ctx.textBaseline = "top";

@@ -10,13 +10,11 @@ export class FrameHistory {
 
   clear() {
     this.step = [];
-    this.t = [];
     this.x1 = [];        // per sample: array of o1, one per CPG
     this.motors = [];    // per sample: 19 commands
     this.swing = [];     // per sample: 6 bools (commanded)
     this.contacts = [];  // per sample: 6 bools or null (measured)
     this.path = [];      // [x, y] in m, since reset
-    this.resets = (this.resets || 0) + 1;
   }
 
   push(f) {
@@ -24,13 +22,12 @@ export class FrameHistory {
     if (f.step < last) this.clear();
     else if (f.step === last) return;
     this.step.push(f.step);
-    this.t.push(f.t);
     this.x1.push((f.cpgs || []).map((c) => (c.output ? c.output[0] : null)));
     this.motors.push(f.motors || null);
     this.swing.push(f.swing || null);
     this.contacts.push(f.contacts || null);
     if (this.step.length > MAX_SAMPLES) {
-      for (const k of ["step", "t", "x1", "motors", "swing", "contacts"]) this[k].shift();
+      for (const k of ["step", "x1", "motors", "swing", "contacts"]) this[k].shift();
     }
     const pose = f.pose;
     if (pose && Number.isFinite(pose.x) && Number.isFinite(pose.y)) {

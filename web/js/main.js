@@ -38,7 +38,7 @@ async function send(method, path, body, key) {
 
 // frame: the latest telemetry frame; state: the latest /api/state (drive, loop statistics,
 // CPG roles and legs, which frames do not carry); config: /api/config.
-const app = { api, send, toast, pending, history: new FrameHistory(), frame: null, state: null, config: null, health: null };
+const app = { api, send, toast, pending, history: new FrameHistory(), frame: null, state: null, config: null };
 
 app.plots = new LivePlots(app);
 const panels = [new RunControls(app), new CpgPanel(app), new LegsPanel(app), app.plots];

@@ -97,7 +97,6 @@ export class RunControls {
     }
     const state = this.app.state;
     if (state && !p.isHeld("drive")) this.showDrive(state.drive);
-    if (state && "speed" in state && !p.isHeld("speed")) this.showSpeed(state.speed);
     $("clock-t").textContent = `t ${f.t.toFixed(1)} s · update ${f.step}`;
     const loop = state && state.loop;
     if (loop) {
