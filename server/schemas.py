@@ -114,7 +114,7 @@ class DrivePut(Strict):
 class SpeedPut(Strict):
     """``PUT /api/speed``: the simulator's wall-clock speed factor, live."""
 
-    speed: Annotated[float, Field(gt=0, le=1000)] | None
+    speed: Annotated[float, Field(ge=0.01, le=1000)] | None
     """None = as fast as possible."""
 
 

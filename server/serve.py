@@ -18,9 +18,7 @@ def _speed(text: str) -> float | None:
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"--speed takes a factor > 0 or 'max', not {text!r}") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError("--speed must be > 0")
+        raise argparse.ArgumentTypeError(f"--speed takes a factor or 'max', not {text!r}") from None
     return value
 
 

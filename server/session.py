@@ -413,15 +413,26 @@ class RobotSession:
                 swing = self._latest.swing
             else:
                 # Paused: the robot is not advanced; publish the unchanged state for telemetry.
-                self._publish_paused()
+                self._publish_settings()
                 return
             self._publish(obs, self._held, swing)
         finally:
             self._report(outcomes)
 
-    def _publish_paused(self) -> None:
+    def _apply_commands_between_updates(self) -> None:
+        """Commands that arrive while the loop waits for its next update are applied at
+        once, so a slow rate never delays a command (nor an e-stop) by a whole period."""
+        outcomes = self._drain_commands()
+        if outcomes:
+            try:
+                self._publish_settings()
+            finally:
+                self._report(outcomes)
+
+    def _publish_settings(self) -> None:
+        """The last update again, with the current settings (no robot update)."""
         self._latest = dataclasses.replace(
-            self._latest, running=False, estop=self.estop, drive=self.drive,
+            self._latest, running=self.running, estop=self.estop, drive=self.drive,
             network=len(self.ctrl.cpg_status()), cpgs=self.ctrl.cpg_status(),
             damage=dict(self.damage))
         for tap in self._taps:
@@ -488,9 +499,16 @@ class RobotSession:
                 # Far behind (the process was stalled): give up the lost updates and
                 # re-anchor, rather than burst through them.
                 scheduled = now
-            elif scheduled > now:
-                self._stop.wait(scheduled - now)
-            # else: a little late; run the next update at once to catch up.
+            # A little late: no wait, the next update runs at once to catch up.
+            while now < scheduled and not self._stop.wait(min(scheduled - now, idle_s)):
+                try:
+                    self._apply_commands_between_updates()
+                except Exception:  # noqa: BLE001 - as for an update
+                    self.stats.errors += 1
+                    log.exception("applying commands failed")
+                if self.stats.target_hz != paced_hz:
+                    break  # a new speed: re-pace now
+                now = time.monotonic()
 
 
 #: How far behind schedule the loop still catches up by running updates back to back.

@@ -31,9 +31,9 @@ class Settings(BaseModel):
     """Serial port of the MBoard."""
     token: str | None = Field(default=None, min_length=8)
     """Required for every mutation when set; required to bind a non-loopback host."""
-    rate_hz: float = Field(default=20.0, gt=0, le=1000)
+    rate_hz: float = Field(default=20.0, ge=1, le=1000)
     """Controller updates per second of robot time (amosii.md §10: 20 Hz)."""
-    speed: float | None = Field(default=1.0, gt=0, le=1000)
+    speed: float | None = Field(default=1.0, ge=0.01, le=1000)
     """Wall-clock speed factor of the simulator; None = as fast as possible."""
     telemetry_hz: float = Field(default=30.0, gt=0, le=200)
     """Frames per second sent to each WebSocket client and the 3D view."""

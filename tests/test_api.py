@@ -125,8 +125,19 @@ def test_speed_changes_the_pace_live(client):
     assert state(client)["loop"]["target_hz"] == 160.0
     assert client.put("/api/speed", json={"speed": None}).status_code == 200
     assert state(client)["loop"]["target_hz"] is None
-    r = client.put("/api/speed", json={"speed": 0})
-    assert r.status_code == 422 and r.json()["detail"][0]["loc"][:2] == ["body", "speed"]
+    for bad in (0, 1e-300, 1e9):
+        r = client.put("/api/speed", json={"speed": bad})
+        assert r.status_code == 422 and r.json()["detail"][0]["loc"][:2] == ["body", "speed"]
+    # Slow enough for one update per second: commands still apply at once between updates.
+    client.post("/api/start")
+    assert client.put("/api/speed", json={"speed": 0.05}).status_code == 200
+    t0 = time.monotonic()
+    assert client.patch("/api/cpgs/2", json={"period": 8, "synchronized": False}).status_code == 200
+    assert client.post("/api/estop").status_code == 200
+    assert time.monotonic() - t0 < 0.5
+    s = state(client)
+    assert s["estop"] and s["cpgs"][2]["period"] == 8
+    client.delete("/api/estop")
     assert client.put("/api/speed", json={"speed": 4}).status_code == 200
     assert state(client)["loop"]["target_hz"] == 80.0
 
