@@ -200,7 +200,7 @@ def trials_csv(job_id: str, runner: ExperimentRunner = Depends(_runner)) -> File
     result = _job(runner, job_id)["result"] or {}
     if not result.get("csv"):
         raise HTTPException(404, f"experiment {job_id!r} has no trials CSV (yet)")
-    return FileResponse(runner.out_dir(job_id) / result["csv"], media_type="text/csv")
+    return _file(runner.out_dir(job_id) / result["csv"], "text/csv")
 
 
 @router.get("/{job_id}/figures/{name}", response_class=FileResponse, responses={404: {"description": "no such figure"}})
@@ -208,4 +208,10 @@ def figure(job_id: str, name: str, runner: ExperimentRunner = Depends(_runner)) 
     # Only names the job reported are served: no path from the request reaches the disk.
     if name not in _job(runner, job_id)["figures"]:
         raise HTTPException(404, f"experiment {job_id!r} has no figure {name!r}")
-    return FileResponse(runner.out_dir(job_id) / name, media_type="image/png")
+    return _file(runner.out_dir(job_id) / name, "image/png")
+
+
+def _file(path: Path, media_type: str) -> FileResponse:
+    if not path.is_file():  # reported once, removed from the data directory since
+        raise HTTPException(404, f"{path.name} is no longer in the data directory")
+    return FileResponse(path, media_type=media_type)
