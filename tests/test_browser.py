@@ -99,11 +99,16 @@ def wait_for(predicate, timeout_s: float = 10.0, interval_s: float = 0.1):
         time.sleep(interval_s)
 
 
-def plotted_x1(page: Page, cpg_index: int) -> dict[int, float]:
-    """The samples of one CPG's x₁ series as the Fig. 7 plot holds them: {update: value}."""
-    data = page.evaluate(f"(() => {{ const d = window.dashboard.plots.cpgPlot.plot.data;"
-                         f" return [Array.from(d[0]), Array.from(d[{cpg_index + 1}])]; }})()")
+def plotted(page: Page, plot: str, series: int) -> dict[int, float]:
+    """One series as a live plot holds it: {controller update: value}."""
+    data = page.evaluate(f"(() => {{ const d = window.dashboard.plots.{plot}.plot.data;"
+                         f" return [Array.from(d[0]), Array.from(d[{series + 1}])]; }})()")
     return {int(s): v for s, v in zip(*data) if v is not None}
+
+
+def plotted_x1(page: Page, cpg_index: int) -> dict[int, float]:
+    """x₁ of one CPG in the Fig. 7 plot."""
+    return plotted(page, "cpgPlot", cpg_index)
 
 
 def periodic_with(samples: dict[int, float], period: int, last_n: int = 40, tol: float = 1e-3) -> bool:
@@ -208,6 +213,25 @@ def test_changing_a_period_shows_up_in_the_plotted_signal(browser, fresh):
     assert not periodic_with(plotted_x1(page, 0), 6)
     assert api_state(fresh)["cpgs"][0]["period"] == 8
     print(f"period change reached the page after {latency_s * 1000:.0f} ms")
+    problems.assert_none()
+    page.close()
+
+
+def test_motor_plot_shows_the_chosen_leg_and_the_gait_cycle(browser, fresh):
+    """Fig. 9 plot: the TC, CTr, FTi commands of the chosen leg; at the tetrapod (P = 5) they
+    repeat every T = P(2P+1) = 55 updates (amosii.md §2), not every 36 (the tripod's T)."""
+    page, problems = open_dashboard(browser, fresh)
+    page.get_by_role("button", name="tetrapod (5)").click()
+    page.get_by_label("Leg of the motor-neuron plot").select_option("LH")
+    expect(page.locator("#plot-motor .u-legend")).to_contain_text("CTr (LH)")
+    ctr = lambda: plotted(page, "motorPlot", 1)  # noqa: E731 - series 1 = CTr
+    wait_for(lambda: periodic_with(ctr(), 55, last_n=120), 60, 1.0)
+    assert not periodic_with(ctr(), 36, last_n=120)
+    # The plotted values are LH's commands (motor CL2, index 11) as the frames carried them.
+    history = page.evaluate("(() => { const h = window.dashboard.history; return [h.step, h.motors.map((m) => m[11])]; })()")
+    carried = dict(zip(*history))
+    shown = ctr()
+    assert len(shown) > 100 and all(carried[s] == v for s, v in shown.items())
     problems.assert_none()
     page.close()
 
