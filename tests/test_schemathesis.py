@@ -26,11 +26,9 @@ def api_schema(server):
     return schemathesis.openapi.from_url(f"{server.url}/openapi.json")
 
 
-schema = schemathesis.pytest.from_fixture("api_schema").exclude(
-    # A valid body starts a headless physics job per example; its validation is covered
-    # in test_api and test_persistence.
-    method="POST", path="/api/experiments",
-)
+# Every operation, POST /api/experiments too: valid bodies queue real jobs (one runs at a
+# time, at most 8 pending; the server stops them when it stops).
+schema = schemathesis.pytest.from_fixture("api_schema")
 
 
 @schema.parametrize()
@@ -41,7 +39,9 @@ def test_no_input_yields_a_server_error(case, server):
 
 
 def test_the_loop_still_steps_after_the_fuzzing(server):
+    # Undo what the fuzzing may have left: a latched e-stop, a crawling speed.
     httpx.delete(f"{server.url}/api/estop")
+    assert httpx.put(f"{server.url}/api/speed", json={"speed": 2}).status_code == 200
     assert httpx.post(f"{server.url}/api/start").status_code == 200
     before = httpx.get(f"{server.url}/api/state").json()
     time.sleep(0.5)

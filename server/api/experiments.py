@@ -73,7 +73,6 @@ class ExperimentRunner:
         self.storage = storage
         self.workers = workers
         self._jobs: queue.SimpleQueue[str | None] = queue.SimpleQueue()
-        self._process: multiprocessing.Process | None = None
         self._stopping = threading.Event()
         self._thread = threading.Thread(target=self._run, name="experiments", daemon=True)
         self._thread.start()
@@ -90,22 +89,25 @@ class ExperimentRunner:
         return job_id
 
     def close(self) -> None:
+        """Stop the running job (and its workers) and the runner; queued jobs stay queued
+        in the database and are reported interrupted at the next start."""
         self._stopping.set()
         self._jobs.put(None)
-        process = self._process
-        if process is not None and process.is_alive():
-            try:
-                os.killpg(process.pid, signal.SIGTERM)
-            except ProcessLookupError:
-                process.terminate()  # it has not made its own group yet: it has no workers either
-            process.join(5.0)
-            if process.is_alive():
-                process.kill()
-                process.join(2.0)
-        self._thread.join(5.0)
+        self._thread.join(15.0)
+
+    @staticmethod
+    def _kill(process: multiprocessing.Process) -> None:
+        try:
+            os.killpg(process.pid, signal.SIGTERM)
+        except ProcessLookupError:
+            process.terminate()  # it has not made its own group yet: it has no workers either
+        process.join(5.0)
+        if process.is_alive():
+            process.kill()
+            process.join(2.0)
 
     def _run(self) -> None:
-        while (job_id := self._jobs.get()) is not None:
+        while (job_id := self._jobs.get()) is not None and not self._stopping.is_set():
             try:
                 self._run_job(job_id)
             except Exception as e:  # noqa: BLE001 - one broken job must not stop the queue
@@ -118,7 +120,7 @@ class ExperimentRunner:
         out_dir.mkdir(parents=True, exist_ok=True)
         context = multiprocessing.get_context("spawn")
         messages = context.Queue()
-        self._process = process = context.Process(
+        process = context.Process(
             target=_job_main, name=f"experiment-{job_id}",
             args=(job["name"], job["trials"], job["seed"], job["settings"], str(out_dir), self.workers, messages),
         )
@@ -126,6 +128,9 @@ class ExperimentRunner:
         process.start()
         outcome: tuple[str, Any] | None = None
         while outcome is None:
+            if self._stopping.is_set():
+                self._kill(process)
+                break
             try:
                 kind, value = messages.get(timeout=0.5)
             except queue.Empty:
@@ -137,7 +142,6 @@ class ExperimentRunner:
             else:
                 outcome = (kind, value)
         process.join(5.0)
-        self._process = None
         if outcome is None:
             status = JobStatus.INTERRUPTED if self._stopping.is_set() else JobStatus.FAILED
             self.storage.update_experiment(job_id, status=status, finished=time.time(),
