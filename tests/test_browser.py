@@ -228,9 +228,12 @@ def test_motor_plot_shows_the_chosen_leg_and_the_gait_cycle(browser, fresh):
     wait_for(lambda: periodic_with(ctr(), 55, last_n=120), 60, 1.0)
     assert not periodic_with(ctr(), 36, last_n=120)
     # The plotted values are LH's commands (motor CL2, index 11) as the frames carried them.
-    history = page.evaluate("(() => { const h = window.dashboard.history; return [h.step, h.motors.map((m) => m[11])]; })()")
-    carried = dict(zip(*history))
-    shown = ctr()
+    # Both read in one go, so no frame lands in between.
+    steps, carried, plot_steps, shown = page.evaluate("""() => {
+        const h = window.dashboard.history, d = window.dashboard.plots.motorPlot.plot.data;
+        return [h.step, h.motors.map((m) => m[11]), Array.from(d[0]), Array.from(d[2])]; }""")
+    carried = dict(zip(steps, carried))
+    shown = dict(zip(plot_steps, shown))
     assert len(shown) > 100 and all(carried[s] == v for s, v in shown.items())
     problems.assert_none()
     page.close()
