@@ -23,8 +23,11 @@ def _speed(text: str) -> float | None:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("serve", help="run the control server (REST, WebSocket, dashboard, 3D view)",
-                              description=__doc__)
+    p = subparsers.add_parser(
+        "serve", help="run the control server (REST, WebSocket, dashboard, 3D view)",
+        description="Run the robot's control loop with the REST API and WebSocket telemetry on --port "
+                    "(dashboard at /, API docs at /docs) and the viser 3D view on --viser-port. "
+                    "Starts paused; see docs/api.md.")
     p.add_argument("--backend", choices=("sim", "mboard"), default="sim", help="simulator or the real robot")
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default loopback; others need --token)")
     p.add_argument("--port", type=int, default=8000, help="HTTP port (default 8000)")
