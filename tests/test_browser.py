@@ -406,3 +406,29 @@ def test_screenshot_of_the_dashboard_walking(browser, fresh):
     assert shot.stat().st_size > 50_000
     problems.assert_none()
     page.close()
+
+
+def test_a_server_with_a_token_asks_for_it_once(browser, tmp_path):
+    token = "correct-horse-battery"
+    with LiveServer(tmp_path, token=token) as server:
+        page, problems = open_dashboard(browser, server)
+        asked = []
+
+        def answer(dialog):
+            asked.append(dialog.message)
+            dialog.accept(token)
+
+        # (Waiting through Playwright, which is what dispatches the dialog event.)
+        page.on("dialog", answer)
+        page.locator('#network [data-cpgs="1"]').click()
+        expect(page.locator("#cpg-list .cpg")).to_have_count(1, timeout=5_000)
+        page.locator('#network [data-cpgs="6"]').click()
+        expect(page.locator("#cpg-list .cpg")).to_have_count(6, timeout=5_000)
+        assert api_state(server)["network"] == 6
+        assert len(asked) == 1 and "token" in asked[0]
+        # The first, refused attempt is the one failure the browser saw.
+        assert problems.failed_responses == [f"401 {server.url}/api/network"]
+        assert problems.console_errors == ["Failed to load resource: the server responded with a status of 401 (Unauthorized)"]
+        problems.failed_responses, problems.console_errors = [], []
+        problems.assert_none()
+        page.close()
