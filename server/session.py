@@ -488,7 +488,9 @@ class RobotSession:
                 self._update()
             except Exception:  # noqa: BLE001 - log, keep the state, go on (issue 4)
                 self.stats.errors += 1
-                log.exception("control update failed")
+                # A broken robot fails every update: log the first ones, then every 100th.
+                if self.stats.errors <= 10 or self.stats.errors % 100 == 0:
+                    log.exception("control update failed (%d so far)", self.stats.errors)
             if period is None:
                 if not (self.running or self.estop):
                     self._stop.wait(idle_s)

@@ -220,8 +220,9 @@ class Recorder:
         self._thread.start()
 
     def tap(self, snapshot: Any) -> None:
-        """Session tap (loop thread): never blocks."""
-        self._queue.put(("row", snapshot))
+        """Session tap (loop thread): never blocks; nothing to do while nothing records."""
+        if self._active:
+            self._queue.put(("row", snapshot))
 
     def start(self, name: str | None, max_duration_s: float | None) -> str:
         rec_id = self.storage.create_recording(name, ",".join(csv_header()))
