@@ -48,7 +48,9 @@ function showConnection() {
   const el = $("connection");
   const state = el.dataset.state;
   const backend = app.config ? ` · ${app.config.backend}` : "";
-  const robot = app.frame && app.frame.connected === false ? " · robot not responding" : "";
+  const lost = !!app.frame && app.frame.connected === false;
+  const robot = lost ? " · robot not responding" : "";
+  el.dataset.robot = lost ? "lost" : "ok";
   el.querySelector(".label").textContent = {
     connecting: "connecting…",
     connected: `live${backend}${robot}`,
