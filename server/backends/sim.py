@@ -98,6 +98,8 @@ class SimRobot:
     - ``friction`` (1.0): Coulomb friction of foot and floor (PyBullet multiplies the two;
       the floor is 1.0, so this is the effective coefficient).
     - ``servo_gain_per_s`` (20.0): servo speed per rad of angle error, 1/s.
+    - ``foot_stiffness_n_m`` (1000), ``foot_damping_n_s_m`` (40): the compliant foot
+      contact that stands in for the foot spring (docs/simulation.md).
     - ``perturbation`` (None): a :class:`PerturbationSpec` to draw one per seed, or None.
     """
 
@@ -112,8 +114,8 @@ class SimRobot:
         gui: bool = False,
         friction: float = 1.0,
         servo_gain_per_s: float = 20.0,
-        foot_stiffness_n_m: float = 3000.0,
-        foot_damping_n_s_m: float = 60.0,
+        foot_stiffness_n_m: float = 1000.0,
+        foot_damping_n_s_m: float = 40.0,
         perturbation: PerturbationSpec | None = None,
         urdf_path: Path = URDF_PATH,
     ) -> None:
@@ -171,7 +173,8 @@ class SimRobot:
         for link in self._foot_links:
             # The foot spring (§7) as a compliant contact: stiff servos on six legs are
             # statically indeterminate, and without compliance millimetre differences in
-            # foot height leave feet hanging in the air during stance.
+            # foot height leave feet hanging in the air during stance. 1000 N/m: as soft
+            # as the foot allows (about 2 cm under a tripod) without the tibia touching.
             pybullet.changeDynamics(
                 self._robot, link, contactStiffness=self.foot_stiffness_n_m,
                 contactDamping=self.foot_damping_n_s_m, physicsClientId=c,
