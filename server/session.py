@@ -473,14 +473,15 @@ class RobotSession:
             tap(self._latest)
 
     def _run(self) -> None:
-        _raise_priority()
         # Unpaced and idle (paused), tick at the telemetry rate rather than spin.
         idle_s = 1.0 / self.settings.telemetry_hz
         scheduled = time.monotonic()
         paced_hz = self.stats.target_hz
+        _set_priority(paced_hz is not None)
         while not self._stop.is_set():
             if self.stats.target_hz != paced_hz:  # the speed changed: a new schedule from now
                 paced_hz, scheduled = self.stats.target_hz, time.monotonic()
+                _set_priority(paced_hz is not None)
             period = None if paced_hz is None else 1.0 / paced_hz
             start = time.monotonic()
             self.stats.record(start, None if period is None else scheduled, period)
@@ -515,14 +516,16 @@ class RobotSession:
 
 #: How far behind schedule the loop still catches up by running updates back to back.
 MAX_CATCH_UP_S = 0.25
-#: Nice value of the loop thread (lower = more CPU when the machine is busy).
-LOOP_NICE = -10
+#: Nice value of the paced loop thread (lower = more CPU when the machine is busy).
+PACED_NICE = -10
 
 
-def _raise_priority() -> None:
-    """Give the loop thread priority over the web threads and other processes (Linux,
-    needs the privilege; without it the loop runs at normal priority)."""
+def _set_priority(paced: bool) -> None:
+    """A paced loop gets priority over the web threads and other processes, so it keeps its
+    rate on a busy machine (Linux; needs the privilege, else it runs at normal priority).
+    Unpaced (speed max) it has no rate to keep and runs at normal priority: raised, it
+    would starve the API threads of the GIL (GET /api/state measured 5x slower)."""
     try:
-        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), LOOP_NICE)
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), PACED_NICE if paced else 0)
     except (AttributeError, OSError) as e:
         log.info("control loop at normal priority (%s)", e)

@@ -12,7 +12,7 @@ router = APIRouter(prefix="/api/cpgs", tags=["cpgs"])
 
 
 @router.get("", response_model=list[CpgState])
-def list_cpgs(session: RobotSession = Depends(get_session)) -> list[CpgState]:
+async def list_cpgs(session: RobotSession = Depends(get_session)) -> list[CpgState]:
     return session.latest.state(session.robot.name, session.stats.summary()).cpgs
 
 

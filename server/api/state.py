@@ -21,7 +21,7 @@ def _version() -> str:
 
 
 @router.get("/health", response_model=Health)
-def health(session: RobotSession = Depends(get_session)) -> Health:
+async def health(session: RobotSession = Depends(get_session)) -> Health:
     snapshot = session.latest
     alive = session.loop_alive
     return Health(status="ok" if alive and snapshot.connected else "degraded",
@@ -29,12 +29,12 @@ def health(session: RobotSession = Depends(get_session)) -> Health:
 
 
 @router.get("/state", response_model=State)
-def state(session: RobotSession = Depends(get_session)) -> State:
+async def state(session: RobotSession = Depends(get_session)) -> State:
     return session.latest.state(session.robot.name, session.stats.summary())
 
 
 @router.get("/config", response_model=Config)
-def config(request: Request) -> Config:
+async def config(request: Request) -> Config:
     settings = request.app.state.settings
     return Config(
         backend=settings.backend,
