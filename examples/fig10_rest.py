@@ -55,6 +55,8 @@ def walk(api: Api, middle_period: int, distance_m: float, max_time_s: float) -> 
     while True:
         state = api.call("GET", "/api/state")
         odometry = state["odometry"]
+        if odometry is None:
+            sys.exit(f"the {state['backend']} backend measures no pose: Fig. 10 needs the simulator")
         if odometry["distance_m"] >= distance_m or odometry["fallen"] or state["t"] >= max_time_s:
             break
         time.sleep(0.05)
