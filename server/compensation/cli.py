@@ -22,8 +22,8 @@ def run(args: argparse.Namespace) -> int:
         return 2
 
     def progress(done, total, best, cost):
-        if best is not None:
-            print(f"\r{done:4d}/{total} trials  best {best.label()}  cost {cost:.3f}", end="", file=sys.stderr, flush=True)
+        best_text = f"  best {best.label()}  cost {cost:.3f}" if best is not None else ""
+        print(f"\r{done:4d}/{total} trials{best_text}", end="", file=sys.stderr, flush=True)
 
     result = compensate(
         {leg: args.mode for leg in legs}, n_cpgs=args.cpgs, method=args.method, base_period=args.period,
