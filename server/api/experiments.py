@@ -1,20 +1,13 @@
 """``/api/experiments``: the paper's experiments as background jobs (issue 4).
 
-A job runs ``server.experiments.run_experiment`` in its own process (which fans out to
-worker processes itself), so it never shares the live loop's interpreter; its status,
-progress and results are committed to SQLite as they arrive.
+A job runs ``server.experiments.run_experiment`` in its own process (``server.jobs``; it
+fans out to worker processes itself), so it never shares the live loop's interpreter; its
+status, progress and results are committed to SQLite as they arrive.
 """
 
 from __future__ import annotations
 
-import logging
-import multiprocessing
-import os
-import queue
-import signal
-import threading
 import time
-import traceback
 from pathlib import Path
 from typing import Any
 
@@ -22,10 +15,10 @@ from fastapi import APIRouter, Depends, HTTPException, Request
 from fastapi.responses import FileResponse
 
 from server.api.deps import MUTATION_RESPONSES, require_token
+from server.jobs import JobProcess, JobQueue
 from server.schemas import ExperimentCreate, ExperimentCreated, ExperimentInfo, JobStatus
 from server.storage import Storage
 
-log = logging.getLogger(__name__)
 router = APIRouter(prefix="/api/experiments", tags=["experiments"])
 
 
@@ -51,31 +44,24 @@ def validate_settings(name: str, settings: dict[str, Any]) -> None:
         raise ValueError(f"settings: {e}") from None
 
 
-def _job_main(name: str, trials: int, seed: int, settings: dict, out_dir: str, workers: int | None,
-              messages: multiprocessing.Queue) -> None:
-    """Entry point of a job process."""
-    os.setpgrp()  # its own process group, so stopping the server also stops its workers
-    try:
-        from server.experiments import run_experiment
+def _experiment_work(name: str, trials: int, seed: int, settings: dict, out_dir: str, workers: int | None,
+                     report) -> dict:
+    """The work of a job process (see server.jobs)."""
+    from server.experiments import run_experiment
 
-        result = run_experiment(name, trials=trials, seed=seed, out_dir=Path(out_dir), workers=workers,
-                                progress=lambda done, total: messages.put(("progress", done / max(total, 1))),
-                                **experiment_arguments(name, settings))
-        messages.put(("done", result.to_dict()))
-    except BaseException:  # noqa: BLE001 - report every failure to the server
-        messages.put(("failed", traceback.format_exc(limit=5)))
+    result = run_experiment(name, trials=trials, seed=seed, out_dir=Path(out_dir), workers=workers,
+                            progress=lambda done, total: report(done / max(total, 1)),
+                            **experiment_arguments(name, settings))
+    return result.to_dict()
 
 
 class ExperimentRunner:
-    """Runs queued jobs one at a time (2 cores: one job beside the live loop is enough)."""
+    """Runs queued jobs one at a time, each in its own process (server.jobs)."""
 
     def __init__(self, storage: Storage, workers: int | None):
         self.storage = storage
         self.workers = workers
-        self._jobs: queue.SimpleQueue[str | None] = queue.SimpleQueue()
-        self._stopping = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="experiments", daemon=True)
-        self._thread.start()
+        self._queue = JobQueue("experiments", self._run_job, self._job_failed)
 
     def out_dir(self, job_id: str) -> Path:
         return self.storage.data_dir / "experiments" / job_id
@@ -85,65 +71,31 @@ class ExperimentRunner:
 
     def submit(self, body: ExperimentCreate) -> str:
         job_id = self.storage.create_experiment(body.name.value, body.trials, body.seed, body.all_settings())
-        self._jobs.put(job_id)
+        self._queue.put(job_id)
         return job_id
 
     def close(self) -> None:
         """Stop the running job (and its workers) and the runner; queued jobs stay queued
         in the database and are reported interrupted at the next start."""
-        self._stopping.set()
-        self._jobs.put(None)
-        self._thread.join(15.0)
+        self._queue.close()
 
-    @staticmethod
-    def _kill(process: multiprocessing.Process) -> None:
-        try:
-            os.killpg(process.pid, signal.SIGTERM)
-        except ProcessLookupError:
-            process.terminate()  # it has not made its own group yet: it has no workers either
-        process.join(5.0)
-        if process.is_alive():
-            process.kill()
-            process.join(2.0)
-
-    def _run(self) -> None:
-        while (job_id := self._jobs.get()) is not None and not self._stopping.is_set():
-            try:
-                self._run_job(job_id)
-            except Exception as e:  # noqa: BLE001 - one broken job must not stop the queue
-                log.exception("experiment %s failed", job_id)
-                self.storage.update_experiment(job_id, status=JobStatus.FAILED, error=str(e), finished=time.time())
+    def _job_failed(self, job_id: str, error: Exception) -> None:
+        self.storage.update_experiment(job_id, status=JobStatus.FAILED, error=str(error), finished=time.time())
 
     def _run_job(self, job_id: str) -> None:
         job = self.storage.experiment(job_id)
         out_dir = self.out_dir(job_id)
         out_dir.mkdir(parents=True, exist_ok=True)
-        context = multiprocessing.get_context("spawn")
-        messages = context.Queue()
-        process = context.Process(
-            target=_job_main, name=f"experiment-{job_id}",
-            args=(job["name"], job["trials"], job["seed"], job["settings"], str(out_dir), self.workers, messages),
+        process = JobProcess(
+            _experiment_work, (job["name"], job["trials"], job["seed"], job["settings"], str(out_dir), self.workers),
+            name=f"experiment-{job_id}",
         )
         self.storage.update_experiment(job_id, status=JobStatus.RUNNING)
-        process.start()
-        outcome: tuple[str, Any] | None = None
-        while outcome is None:
-            if self._stopping.is_set():
-                self._kill(process)
-                break
-            try:
-                kind, value = messages.get(timeout=0.5)
-            except queue.Empty:
-                if not process.is_alive():
-                    break
-                continue
-            if kind == "progress":
-                self.storage.update_experiment(job_id, progress=min(1.0, float(value)))
-            else:
-                outcome = (kind, value)
-        process.join(5.0)
+        stopping = self._queue.stopping
+        outcome = process.run(lambda value: self.storage.update_experiment(job_id, progress=min(1.0, float(value))),
+                              stopping.is_set)
         if outcome is None:
-            status = JobStatus.INTERRUPTED if self._stopping.is_set() else JobStatus.FAILED
+            status = JobStatus.INTERRUPTED if stopping.is_set() else JobStatus.FAILED
             self.storage.update_experiment(job_id, status=status, finished=time.time(),
                                            error=f"the job process ended with exit code {process.exitcode}")
         elif outcome[0] == "failed":

@@ -1,0 +1,111 @@
+"""Background jobs of the control server: a queue worked through by one thread, each job
+in its own spawned process (experiments, issue 4; compensation, issue 7).
+
+A job process never shares the live loop's interpreter: it reports over a multiprocessing
+queue (``("progress", value)`` as often as it likes, then ``("done", result)`` or
+``("failed", traceback)``), and it makes its own process group, so stopping it also stops
+the worker processes it fanned out to.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import os
+import queue
+import signal
+import threading
+import traceback
+from typing import Any, Callable
+
+log = logging.getLogger(__name__)
+
+
+def _process_main(work: Callable[..., Any], args: tuple, messages: multiprocessing.Queue) -> None:
+    """Entry point of a job process: ``work(*args, report=...)`` returns the result."""
+    os.setpgrp()  # its own process group, so stopping the job also stops its workers
+    try:
+        messages.put(("done", work(*args, report=lambda value: messages.put(("progress", value)))))
+    except BaseException:  # noqa: BLE001 - report every failure to the server
+        messages.put(("failed", traceback.format_exc(limit=5)))
+
+
+def stop_process_group(process: multiprocessing.Process) -> None:
+    """SIGTERM the job and its workers, SIGKILL what is still there after 5 s."""
+    try:
+        os.killpg(process.pid, signal.SIGTERM)
+    except ProcessLookupError:
+        process.terminate()  # it has not made its own group yet: it has no workers either
+    process.join(5.0)
+    if process.is_alive():
+        process.kill()
+        process.join(2.0)
+
+
+class JobProcess:
+    """``work`` (a picklable top-level function) run in a spawned process.
+
+    ``run`` blocks until the job ends, handing each progress value to ``on_progress``; it
+    stops the process when ``should_stop()`` turns true. Returns ``("done", result)``,
+    ``("failed", traceback)`` or None when the process ended (or was stopped) without a word;
+    ``exitcode`` tells how it ended.
+    """
+
+    def __init__(self, work: Callable[..., Any], args: tuple, name: str, context=None):
+        self.context = context or multiprocessing.get_context("spawn")
+        self.messages = self.context.Queue()
+        self.process = self.context.Process(target=_process_main, args=(work, args, self.messages), name=name)
+
+    @property
+    def exitcode(self) -> int | None:
+        return self.process.exitcode
+
+    def run(self, on_progress: Callable[[Any], None], should_stop: Callable[[], bool]) -> tuple[str, Any] | None:
+        self.process.start()
+        outcome: tuple[str, Any] | None = None
+        while outcome is None:
+            if should_stop():
+                stop_process_group(self.process)
+                break
+            try:
+                kind, value = self.messages.get(timeout=0.5)
+            except queue.Empty:
+                if not self.process.is_alive():
+                    break
+                continue
+            if kind == "progress":
+                on_progress(value)
+            else:
+                outcome = (kind, value)
+        self.process.join(5.0)
+        return outcome
+
+
+class JobQueue:
+    """Runs queued job ids one at a time in a thread (2 cores: one job beside the live
+    loop is enough). ``run_job(job_id)`` does the work; an exception it raises is handed to
+    ``on_error(job_id, exc)`` and the queue goes on."""
+
+    def __init__(self, name: str, run_job: Callable[[str], None], on_error: Callable[[str, Exception], None]):
+        self.run_job, self.on_error = run_job, on_error
+        self.stopping = threading.Event()
+        self._jobs: queue.SimpleQueue[str | None] = queue.SimpleQueue()
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self._thread.start()
+
+    def put(self, job_id: str) -> None:
+        self._jobs.put(job_id)
+
+    def close(self, timeout_s: float = 15.0) -> None:
+        """Stop the running job (its ``should_stop`` sees ``stopping``) and the thread."""
+        self.stopping.set()
+        self._jobs.put(None)
+        self._thread.join(timeout_s)
+
+    def _run(self) -> None:
+        while (job_id := self._jobs.get()) is not None and not self.stopping.is_set():
+            try:
+                self.run_job(job_id)
+            except Exception as e:  # noqa: BLE001 - one broken job must not stop the queue
+                log.exception("job %s failed", job_id)
+                self.on_error(job_id, e)
