@@ -27,6 +27,7 @@ from server.backends.base import LegDamage, Observation, Robot
 from server.schemas import GAIT_PERIODS, CpgState, Direction, Frame, Gait, LegState, Pose, State
 from server.settings import Settings
 from server.trajectory import Odometry
+from server.warmup import warm_up
 
 log = logging.getLogger(__name__)
 
@@ -340,7 +341,11 @@ class RobotSession:
             raise NotFound(f"unknown CPG {cpg_id}; the network has CPGs 0..{n - 1}")
 
     def _reset_robot(self) -> None:
-        """Back to the origin with odometry cleared; periods, network, drive, damage kept."""
+        """Back to the origin with odometry cleared; periods, network, drive, damage kept.
+
+        The controller is warmed up offline first (server.warmup, amosii.md §10), so the
+        robot starts walking with every leg in a consistent phase; ``step`` counts from 0
+        again at the end of the warm-up."""
         status = self.ctrl.cpg_status()
         # reset() goes back to the constructor's network and periods; keep the user's.
         self.ctrl.reset()
@@ -350,6 +355,8 @@ class RobotSession:
             if cpg["role"] == "client":
                 self.ctrl.set_synchronized(cpg["id"], cpg["synchronized"])
         self.ctrl.set_drive(self.drive.value)
+        warm_up(self.ctrl)
+        self._step0 = self.ctrl.t
         obs = self.robot.reset(self.settings.seed)
         for leg, mode in self.damage.items():
             self.robot.set_damage(leg, mode)
@@ -431,10 +438,10 @@ class RobotSession:
 
     def _publish_settings(self) -> None:
         """The last update again, with the current settings (no robot update)."""
+        cpgs = self.ctrl.cpg_status()
         self._latest = dataclasses.replace(
             self._latest, running=self.running, estop=self.estop, drive=self.drive,
-            network=len(self.ctrl.cpg_status()), cpgs=self.ctrl.cpg_status(),
-            damage=dict(self.damage))
+            network=len(cpgs), cpgs=cpgs, damage=dict(self.damage))
         for tap in self._taps:
             tap(self._latest)
 
@@ -450,15 +457,16 @@ class RobotSession:
             odometry = {"distance_m": o.distance_m, "lateral_deviation_m": o.lateral_deviation_m,
                         "heading_change_deg": o.heading_change_deg, "arrived": o.arrived,
                         "deviation_at_target_m": o.deviation_at_target_m, "fallen": o.fallen, "stalled": o.stalled}
+        cpgs = self.ctrl.cpg_status()
         self._latest = Snapshot(
             t=float(obs.t),
-            step=int(self.ctrl.t),
+            step=int(self.ctrl.t - self._step0),
             running=self.running,
             estop=self.estop,
             connected=bool(obs.connected),
-            network=len(self.ctrl.cpg_status()),
+            network=len(cpgs),
             drive=self.drive,
-            cpgs=self.ctrl.cpg_status(),
+            cpgs=cpgs,
             motors=np.array(commands, dtype=float),
             joints=np.array(joints, dtype=float),
             joints_measured=joints_measured,

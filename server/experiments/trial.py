@@ -1,8 +1,7 @@
 """One walking trial: controller + simulator, no server (amosii.md §9; paper §IV).
 
 A trial warms the controller up offline until its CPGs, sawtooth and delay lines are
-periodic (amosii.md §10: the first τL updates the left legs have no signal, and the P = 4
-orbit needs about 800 updates to become exactly periodic), stands the seeded robot at the
+periodic (server.warmup, amosii.md §10), stands the seeded robot at the
 origin, lets it walk ``settle_s`` so the jump from standing into the gait is over, then
 measures its path against the tape line: the nominal +x direction through the point where
 the measurement starts. The robot's own heading error (the seeded perturbation) is part of
@@ -21,6 +20,7 @@ from controller.cpg import validate_period
 from server.backends.base import LegDamage
 from server.backends.sim import PerturbationSpec, SimRobot
 from server.trajectory import Odometry
+from server.warmup import WARMUP_UPDATES, warm_up
 
 #: SimRobot keyword arguments a trial may override.
 SIM_OPTIONS = ("control_dt_s", "physics_dt_s", "friction", "servo_gain_per_s", "foot_stiffness_n_m", "foot_damping_n_s_m")
@@ -39,7 +39,7 @@ class TrialSettings:
     distance_m: float = 2.0
     max_time_s: float = 300.0
     drive: str = "forward"
-    warmup_updates: int = 1200
+    warmup_updates: int = WARMUP_UPDATES
     settle_s: float = 2.0
     perturbation: PerturbationSpec | None = PerturbationSpec()
     sim: tuple[tuple[str, float], ...] = ()
@@ -156,8 +156,7 @@ def build_controller(settings: TrialSettings) -> LocomotionController:
 def run_trial(settings: TrialSettings, seed: int) -> TrialResult:
     """Run one seeded trial (see module doc); deterministic for (settings, seed)."""
     ctrl = build_controller(settings)
-    for _ in range(settings.warmup_updates):
-        ctrl.step()
+    warm_up(ctrl, settings.warmup_updates)
     robot = SimRobot(seed=seed, perturbation=settings.perturbation, **dict(settings.sim))
     try:
         for leg, mode in settings.damage:
