@@ -13,8 +13,6 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field, fields
 
-import numpy as np
-
 from controller import DRIVES, LEGS, LocomotionController
 from controller.cpg import validate_period
 from server.backends.base import LegDamage
@@ -183,7 +181,3 @@ def run_trial(settings: TrialSettings, seed: int) -> TrialResult:
         distance_m=res.distance_m, heading_change_deg=res.heading_change_deg, mean_speed_m_s=res.mean_speed_m_s,
         time_s=res.time_s, final_lateral_m=res.final_lateral_m, path=path,
     )
-
-
-def path_array(result: TrialResult) -> np.ndarray:
-    return np.asarray(result.path, dtype=float).reshape(-1, 2)
