@@ -233,12 +233,20 @@ class State(BaseModel):
     """None when the backend cannot measure it."""
     odometry: OdometryState | None
     loop: LoopStats
+    foot_sensors: list[float] | None
+    """6 foot-sensor values, 0 (off ground) .. 1 (on ground), LEGS order; None when not measured."""
+    sensors: dict[str, float]
+    """Further named sensor values of the backend (the MBoard's raw and scaled channels)."""
 
 
 class Health(BaseModel):
     status: Literal["ok", "degraded"]
     backend: str
     connected: bool
+    """The robot answers: on the MBoard the cable, kept current while paused too."""
+    link: dict[str, Any] | None = None
+    """The backend's link health (MBoard: device, streaming, counters, last error); left
+    out for a backend without one."""
 
 
 class Config(BaseModel):
@@ -303,6 +311,13 @@ class Frame(BaseModel):
     """Damage per leg."""
     pose: Pose | None
     odometry: OdometryState | None
+    network: int
+    """Number of CPGs (1, 3 or 6)."""
+    drive: Direction
+    foot_sensors: list[float] | None
+    """As in ``State``."""
+    sensors: dict[str, float]
+    """As in ``State``."""
 
 
 # --- WebSocket commands ----------------------------------------------------------------
@@ -412,3 +427,82 @@ class RecordingInfo(BaseModel):
     rows: int
     """Rows committed to disk."""
     csv_url: str
+
+
+# --- compensation jobs (issue 7) ------------------------------------------------------
+
+
+class CompensationMethod(str, enum.Enum):
+    AUTO = "auto"
+    """Exhaustive for 3 CPGs, TPE for 6."""
+    EXHAUSTIVE = "exhaustive"
+    SA = "sa"
+    TPE = "tpe"
+
+
+class CompensationStatus(str, enum.Enum):
+    QUEUED = "queued"
+    RUNNING = "running"
+    DONE = "done"
+    FAILED = "failed"
+    CANCELLED = "cancelled"
+    """Stopped on request; ``result`` holds the best found until then when the search got that far."""
+
+
+LegName = Literal[LEGS]
+
+
+class CompensateCreate(Strict):
+    """``POST /api/compensate``: search CPG settings for a damage (server.compensation)."""
+
+    damage: Annotated[dict[LegName, DamageMode], Field(min_length=1)] | None = None
+    """None = the live robot's current damage."""
+    cpgs: Literal[3, 6] = 3
+    method: CompensationMethod = CompensationMethod.AUTO
+    budget: Annotated[int, Field(ge=2, le=2000)] | None = None
+    """Trials for sa/tpe (None = their default); the exhaustive search measures the whole space."""
+    seed: int = Field(default=0, ge=0, le=2**31 - 1)
+    base_period: Literal[4, 5, 6, 8, 9] | None = None
+    """The uncompensated gait period; None = the live master's."""
+    settings: dict[str, Any] = Field(default_factory=dict)
+    """TrialSettings fields of every trial (distance_m, settle_s, warmup_updates, ...), but not
+    the ones the search sets (n_cpgs, periods, synchronized, damage)."""
+    apply: bool = False
+    """Apply the best setting to the live robot when the job finishes."""
+
+
+class CompensationBest(BaseModel):
+    label: str
+    """e.g. ``8/5/s``: master 8, middle at 5, hind synchronized."""
+    periods: list[int]
+    synchronized: list[bool]
+    """Per CPG; the master's is always false."""
+    cost: float | None
+    """Walk cost (m at 2 m; lower is better); None before any full-length walk."""
+
+
+class CompensationInfo(BaseModel):
+    """``GET /api/compensate/{id}``."""
+
+    id: str
+    status: CompensationStatus
+    progress: float = Field(ge=0, le=1)
+    trials_done: int
+    trials_total: int
+    best: CompensationBest | None
+    """Best so far at full length."""
+    request: dict[str, Any]
+    """What the search was asked: damage, cpgs, method, budget, seed, base_period, settings, apply."""
+    created: float
+    """Unix time, s."""
+    finished: float | None
+    error: str | None
+    result: dict[str, Any] | None
+    """CompensationResult.to_dict(): best, ranking, before/after walks with their paths, ..."""
+    applied: str | None
+    """What applying the best setting live did, once it was applied."""
+
+
+class CompensationCreated(BaseModel):
+    id: str
+    url: str

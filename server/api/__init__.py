@@ -1,6 +1,6 @@
 """REST routers, one per resource (issue 4). ``ROUTERS`` is what the app mounts."""
 
-from server.api import cpgs, drive, experiments, gait, legs, network, recordings, run, state
+from server.api import compensate, cpgs, drive, experiments, gait, legs, network, recordings, run, state
 
 ROUTERS = (
     state.router,
@@ -12,4 +12,5 @@ ROUTERS = (
     run.router,
     experiments.router,
     recordings.router,
+    compensate.router,
 )
