@@ -83,6 +83,8 @@ class Snapshot:
     odometry: dict[str, Any] | None
     reset_pose: np.ndarray | None
     """Pose at the last reset: the start of the straight reference line."""
+    foot_sensors: np.ndarray | None
+    sensors: dict[str, float]
 
     def pose_model(self) -> Pose | None:
         if self.pose is None:
@@ -107,6 +109,10 @@ class Snapshot:
             legs=self.damage,
             pose=self.pose_model(),
             odometry=self.odometry,
+            network=self.network,
+            drive=self.drive,
+            foot_sensors=self._foot_sensors_list(),
+            sensors=self.sensors,
         )
 
     def state(self, backend: str, loop: dict[str, Any]) -> State:
@@ -127,7 +133,12 @@ class Snapshot:
             pose=self.pose_model(),
             odometry=self.odometry,
             loop=loop,
+            foot_sensors=self._foot_sensors_list(),
+            sensors=self.sensors,
         )
+
+    def _foot_sensors_list(self) -> list[float] | None:
+        return None if self.foot_sensors is None else self.foot_sensors.tolist()
 
 
 class LoopStats:
@@ -414,12 +425,13 @@ class RobotSession:
                 self._held = commands.copy()
                 obs = self.robot.apply(commands)
                 swing = np.asarray(self.ctrl.swing, dtype=bool)
-            elif self.estop:
-                # Hold the last posture: keep the servos on their last targets.
+            elif self.estop or self.robot.needs_stream:
+                # Hold the last posture: keep the servos on their last targets (paused too on
+                # a robot that stands itself without a stream; its link stays observed).
                 obs = self.robot.apply(self._held)
                 swing = self._latest.swing
             else:
-                # Paused: the robot is not advanced; publish the unchanged state for telemetry.
+                # Paused (simulator): the world does not step; publish the unchanged state.
                 self._publish_settings()
                 return
             self._publish(obs, self._held, swing)
@@ -448,7 +460,9 @@ class RobotSession:
     def _publish(self, obs: Observation, commands: np.ndarray, swing: np.ndarray) -> None:
         joints = obs.joints
         joints_measured = obs.joints_measured and joints is not None
-        if not joints_measured:
+        if joints is None:
+            # The backend reports nothing; otherwise its angles are kept even unmeasured:
+            # they are what it sent (start ramp and damage overrides included).
             joints = commands_to_joint_angles(commands)[:18]
         odometry = None
         if obs.pose is not None:
@@ -476,6 +490,8 @@ class RobotSession:
             pose=None if obs.pose is None else np.array(obs.pose, dtype=float),
             odometry=odometry,
             reset_pose=self._reset_pose,
+            foot_sensors=None if obs.foot_sensors is None else np.array(obs.foot_sensors, dtype=float),
+            sensors=dict(obs.sensors),
         )
         for tap in self._taps:
             tap(self._latest)

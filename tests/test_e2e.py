@@ -110,7 +110,9 @@ def test_the_same_server_drives_the_real_robot_protocol(tmp_path):
     try:
         device = emulator.stdout.readline().split()[1]
         with LiveServer(tmp_path, "--backend", "mboard", "--device", device) as server, server.client() as api:
-            assert api.get("/api/health").json() == {"status": "ok", "backend": "mboard", "connected": True}
+            health = api.get("/api/health").json()
+            assert health == {"status": "ok", "backend": "mboard", "connected": True, "link": health["link"]}
+            assert health["link"]["device"] == device
             assert api.post("/api/start").status_code == 200
             r = api.put("/api/legs/LH/damage", json={"mode": "unpowered"})
             assert r.status_code == 409 and "unpowered" in r.json()["detail"]

@@ -502,7 +502,7 @@ def test_server_on_the_emulator_survives_unplug_and_estops_and_stands_on_shutdow
                 return api.get("/api/health").json()
 
             assert wait_for(lambda: health()["connected"], 5.0)
-            assert health() == {"status": "ok", "backend": "mboard", "connected": True}
+            assert {k: health()[k] for k in ("status", "backend", "connected")} == {"status": "ok", "backend": "mboard", "connected": True}
             assert api.post("/api/start").status_code == 200
             first = emulator.state()
             time.sleep(1.5)

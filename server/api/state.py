@@ -20,12 +20,14 @@ def _version() -> str:
         return "0+unknown"
 
 
-@router.get("/health", response_model=Health)
+@router.get("/health", response_model=Health, response_model_exclude_none=True)
 async def health(session: RobotSession = Depends(get_session)) -> Health:
-    snapshot = session.latest
-    alive = session.loop_alive
-    return Health(status="ok" if alive and snapshot.connected else "degraded",
-                  backend=session.robot.name, connected=snapshot.connected)
+    link_status = getattr(session.robot, "link_status", None)  # optional: only a backend with a link has it
+    link = None if link_status is None else link_status()
+    # The link's own view is current even when no update runs; else the last update's.
+    connected = bool(link["connected"]) if link is not None else session.latest.connected
+    return Health(status="ok" if session.loop_alive and connected else "degraded",
+                  backend=session.robot.name, connected=connected, link=link)
 
 
 @router.get("/state", response_model=State)

@@ -56,6 +56,9 @@ class Robot(Protocol):
     name: str
     control_dt_s: float
     """Robot time per controller update, s."""
+    needs_stream: bool
+    """True when the robot gives up its posture unless ``apply`` keeps coming (the MBoard's
+    watchdog stands it): the session then sends the held commands while paused too."""
 
     def reset(self, seed: int | None = None) -> Observation:
         """Back to the standing posture at the origin; deterministic for a given seed."""

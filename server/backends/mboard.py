@@ -61,6 +61,8 @@ class MBoardRobot:
     """AMOSII on an MBoard (amosii.md §8) behind the ``Robot`` protocol."""
 
     name = "mboard"
+    #: The watchdog stands the robot without ``apply``: a pause must keep streaming.
+    needs_stream = True
 
     def __init__(
         self,

@@ -105,6 +105,8 @@ class SimRobot:
     """
 
     name = "sim"
+    #: Paused, the simulated world simply does not step: the posture holds by itself.
+    needs_stream = False
 
     def __init__(
         self,
