@@ -9,6 +9,7 @@ import { LegsPanel } from "./legs.js";
 import { RunControls } from "./run.js";
 import { LivePlots } from "./plots.js";
 import { ExperimentsView } from "./experiments.js";
+import { CompensatePanel } from "./compensate.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -41,7 +42,8 @@ async function send(method, path, body, key) {
 const app = { api, send, toast, pending, history: new FrameHistory(), frame: null, state: null, config: null };
 
 app.plots = new LivePlots(app);
-const panels = [new RunControls(app), new CpgPanel(app), new LegsPanel(app), app.plots];
+app.compensate = new CompensatePanel(app);
+const panels = [new RunControls(app), new CpgPanel(app), new LegsPanel(app), app.plots, app.compensate];
 const experiments = new ExperimentsView(app);
 
 function showConnection() {

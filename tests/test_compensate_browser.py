@@ -1,0 +1,100 @@
+"""The dashboard's "Compensate damage" button in headless Chromium against a real server
+(issue 7): disabled while the robot is healthy, starts a search for the live damage, shows
+progress and the best setting, draws the before/after walks, applies and cancels."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import httpx
+import pytest
+from conftest import open_dashboard  # the browser fixture is there too
+from live_server import LiveServer
+from playwright.sync_api import expect
+
+pytestmark = pytest.mark.browser
+
+#: Short walks so the search takes seconds: the page is under test here, not the search.
+SHORT_SEARCH = {"method": "sa", "budget": 4, "settings": {"distance_m": 0.2, "settle_s": 0.5, "warmup_updates": 300}}
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    with LiveServer(tmp_path_factory.mktemp("compensate-browser"), "--speed", "4") as s:
+        with s.client() as api:
+            api.post("/api/start").raise_for_status()
+        yield s
+
+
+def canvas_colours(page, selector: str) -> dict[str, int]:
+    """How many pixels of the canvas are clearly red and clearly green."""
+    return page.evaluate("""(sel) => {
+        const c = document.querySelector(sel), d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+        let red = 0, green = 0;
+        for (let i = 0; i < d.length; i += 4) {
+            if (d[i] > 180 && d[i + 1] < 90 && d[i + 2] < 90) red++;
+            if (d[i] < 90 && d[i + 1] > 130 && d[i + 2] < 120) green++;
+        }
+        return { red, green };
+    }""", selector)
+
+
+def test_compensate_button_searches_shows_the_walks_applies_and_cancels(browser, server):
+    page, problems = open_dashboard(browser, server)
+    start = page.get_by_role("button", name="Compensate damage")
+    expect(start).to_be_disabled()
+    expect(page.locator("#comp-hint")).to_contain_text("no leg is damaged")
+
+    page.locator('#legs-svg [data-leg="RF"]').click()
+    page.get_by_role("button", name="CTr locked").click()
+    expect(start).to_be_enabled()
+    expect(page.locator("#comp-hint")).to_contain_text("RF damaged")
+
+    page.evaluate(f"window.dashboard.compensate.search = {json.dumps(SHORT_SEARCH)}")
+    start.click()
+    expect(start).to_be_disabled()
+    status = page.locator("#comp-status")
+    expect(status).to_contain_text(re.compile("queued|running"))
+    expect(status).to_contain_text("done", timeout=60_000)
+    expect(page.locator("#comp-progress")).to_have_attribute("value", "100")
+    expect(page.locator("#comp-best")).to_contain_text(re.compile(r"best: \d/"))
+    expect(page.locator("#comp-walks")).to_contain_text("uncompensated (4/s/s)")
+    expect(page.locator("#comp-trajectory")).to_be_visible()
+    colours = canvas_colours(page, "#comp-trajectory")
+    assert colours["red"] > 20 and colours["green"] > 20, colours
+
+    job = httpx.get(f"{server.url}/api/compensate", timeout=5).json()[0]
+    assert job["status"] == "done" and job["request"]["damage"] == {"RF": "ctr_locked"}
+    assert job["request"]["cpgs"] == 3 and job["request"]["budget"] == 4
+    page.get_by_role("button", name="Apply").click()
+    expect(page.get_by_role("button", name=re.compile("Applied"))).to_be_visible()
+    cpgs = httpx.get(f"{server.url}/api/state", timeout=5).json()["cpgs"]
+    assert [c["period"] for c in cpgs] == job["best"]["periods"]
+    assert [c["synchronized"] for c in cpgs] == job["best"]["synchronized"]
+
+    # A long search, cancelled from the page.
+    page.evaluate(f"window.dashboard.compensate.search = {json.dumps({**SHORT_SEARCH, 'budget': 200})}")
+    start.click()
+    expect(status).to_contain_text(re.compile(r"running · [1-9]\d*/200 trials"), timeout=30_000)
+    page.get_by_role("button", name="Cancel").click()
+    expect(status).to_contain_text("cancelled", timeout=30_000)
+    expect(page.get_by_role("button", name="Cancel")).to_be_hidden()
+    expect(start).to_be_enabled()
+    assert httpx.get(f"{server.url}/api/compensate", timeout=5).json()[0]["status"] == "cancelled"
+    problems.assert_none()
+    page.close()
+
+
+def test_compensate_button_is_disabled_again_when_the_leg_is_repaired(browser, server):
+    page, problems = open_dashboard(browser, server)
+    start = page.get_by_role("button", name="Compensate damage")
+    httpx.put(f"{server.url}/api/legs/LH/damage", json={"mode": "lifted"}, timeout=5).raise_for_status()
+    expect(start).to_be_enabled()
+    expect(page.locator("#comp-hint")).to_contain_text("LH damaged")
+    for leg in ("RF", "LH"):
+        httpx.delete(f"{server.url}/api/legs/{leg}/damage", timeout=5).raise_for_status()
+    expect(start).to_be_disabled()
+    expect(page.locator("#comp-hint")).to_contain_text("no leg is damaged")
+    problems.assert_none()
+    page.close()

@@ -1,0 +1,126 @@
+// "Compensate damage" (issue 7): starts a search for CPG settings that walk the damaged robot
+// straight again (POST /api/compensate, headless, in the background), shows its progress and
+// best setting so far, offers Cancel and Apply, and when done draws the uncompensated and
+// the compensated walk against the straight line.
+
+import { drawTrajectories } from "./charts.js";
+import { legDamage, LEGS } from "./model.js";
+
+const $ = (id) => document.getElementById(id);
+
+// A small search that finishes in about half a minute on two cores (measured: 25 s for RH and
+// LM locked): simulated annealing from the uncompensated setting on 2 m walks; see
+// benchmarks/bench_compensation.py for the full searches.
+const DASHBOARD_SEARCH = { method: "sa", budget: 12 };
+const POLL_MS = 700;
+const ACTIVE = new Set(["queued", "running"]);
+
+function centimetres(walk) {
+  const dev = walk && walk.lateral_deviation_m;
+  return typeof dev === "number" ? `${(100 * dev).toFixed(1)} cm` : "did not arrive";
+}
+
+export class CompensatePanel {
+  constructor(app) {
+    this.app = app;
+    this.job = null;
+    // What the button asks for besides the live damage and grouping (tests shorten the walks).
+    this.search = { ...DASHBOARD_SEARCH };
+    this.start = $("comp-start");
+    this.cancel = $("comp-cancel");
+    this.apply = $("comp-apply");
+    this.canvas = $("comp-trajectory");
+    this.start.addEventListener("click", () => this.run());
+    this.cancel.addEventListener("click", () => this.stop());
+    this.apply.addEventListener("click", () => this.applyBest());
+    new ResizeObserver(() => this.drawResult()).observe(this.canvas);
+  }
+
+  // Damaged legs of the live robot, from the latest frame.
+  damaged(f) {
+    return f ? LEGS.filter((leg) => legDamage(f.legs, leg)) : [];
+  }
+
+  render(f) {
+    const legs = this.damaged(f);
+    const busy = !!this.job && ACTIVE.has(this.job.status);
+    this.start.disabled = !legs.length || busy;
+    this.start.title = legs.length ? "" : "no leg is damaged";
+    $("comp-hint").textContent = busy ? "searching…"
+      : legs.length ? `${legs.join(", ")} damaged: search CPG periods that walk straight again`
+      : "no leg is damaged: break one to compensate";
+  }
+
+  async run() {
+    const cpgs = this.app.state && this.app.state.network === 6 ? 6 : 3;
+    const created = await this.app.send("POST", "/api/compensate", { cpgs, ...this.search });
+    if (!created) return;
+    this.job = { id: created.id, status: "queued", progress: 0, trials_done: 0, trials_total: 0, best: null, result: null };
+    this.show();
+    this.poll(created.url);
+  }
+
+  async poll(url) {
+    const job = await this.app.api("GET", url).catch(() => null);
+    if (job && this.job && job.id === this.job.id) {
+      this.job = job;
+      this.show();
+      if (!ACTIVE.has(job.status)) return;
+    }
+    setTimeout(() => this.poll(url), POLL_MS);
+  }
+
+  async stop() {
+    if (!this.job) return;
+    const job = await this.app.send("DELETE", `/api/compensate/${this.job.id}`);
+    if (job) { this.job = job; this.show(); }
+  }
+
+  async applyBest() {
+    if (!this.job) return;
+    const job = await this.app.send("POST", `/api/compensate/${this.job.id}/apply`);
+    if (job) {
+      this.job = job;
+      this.show();
+      this.app.toast(`applied ${job.best.label}`);
+    }
+  }
+
+  show() {
+    const job = this.job;
+    $("comp-job").hidden = !job;
+    if (!job) return;
+    const active = ACTIVE.has(job.status);
+    const progress = $("comp-progress");
+    progress.value = Math.round(100 * job.progress);
+    const trials = job.trials_total ? ` · ${job.trials_done}/${job.trials_total} trials` : "";
+    $("comp-status").textContent = `${job.status}${trials}${job.error ? ` · ${job.error.split("\n").filter(Boolean).pop()}` : ""}`;
+    const best = job.best;
+    $("comp-best").textContent = best
+      ? `best${active ? " so far" : ""}: ${best.label} (periods ${best.periods.join("/")}${typeof best.cost === "number" ? `, cost ${best.cost.toFixed(3)}` : ""})`
+      : active ? "no full-length walk yet" : "";
+    this.cancel.hidden = !active;
+    this.apply.disabled = !(job.result && best);
+    this.apply.textContent = job.applied ? "Applied ✓ (apply again)" : "Apply";
+    this.start.disabled = active || !this.damaged(this.app.frame).length;
+    this.drawResult();
+  }
+
+  drawResult() {
+    const result = this.job && this.job.result;
+    const walks = $("comp-walks");
+    this.canvas.hidden = !result || !result.after || !result.after.path;
+    walks.hidden = this.canvas.hidden;
+    if (this.canvas.hidden) return;
+    const { before, after } = result;
+    walks.textContent = `lateral deviation uncompensated (${before.setting.label}) ${centimetres(before)}, `
+      + `compensated (${after.setting.label}) ${centimetres(after)}`;
+    drawTrajectories(this.canvas, [
+      { points: before.path, colour: "#dc2626", label: `uncompensated ${before.setting.label}` },
+      { points: after.path, colour: "#16a34a", label: `compensated ${after.setting.label}` },
+    ], {
+      referenceLengthM: this.job.request.settings.distance_m || 2.0,
+      xLabel: "along the straight line (m)", yLabel: "lateral (m, left +)",
+    });
+  }
+}
