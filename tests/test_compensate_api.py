@@ -95,6 +95,9 @@ def test_a_cancelled_job_stops_with_its_best_so_far_and_its_processes(server):
         r = api.post("/api/compensate", json={"damage": {"LM": "lifted"}, "method": "sa", "budget": 200, "settings": SHORT_WALKS})
         assert r.status_code == 202, r.text
         url = r.json()["url"]
+        # A second job waits behind it; cancelled while queued it never starts.
+        queued = api.post("/api/compensate", json={"damage": {"LM": "lifted"}, "method": "sa", "budget": 4}).json()["url"]
+        assert api.delete(queued).json()["status"] == "cancelled"
         running = wait_for(lambda: api.get(url).json(), lambda j: j["trials_done"] >= 3, 60)
         assert running["status"] == "running" and 0 < running["progress"] < 1 and running["trials_total"] == 200
         assert running["best"] is not None
@@ -109,7 +112,22 @@ def test_a_cancelled_job_stops_with_its_best_so_far_and_its_processes(server):
         assert wait_for(lambda: job_processes(server.process.pid), lambda pids: not pids, 10) == []
         # The best so far can be applied too.
         assert api.post(f"{url}/apply").status_code == 200
-        assert [j["id"] for j in api.get("/api/compensate").json()][0] == url.rsplit("/", 1)[1]
+        jobs = {j["id"]: j for j in api.get("/api/compensate").json()}
+        assert jobs[queued.rsplit("/", 1)[1]]["trials_done"] == 0 and jobs[queued.rsplit("/", 1)[1]]["result"] is None
+        assert jobs[url.rsplit("/", 1)[1]]["status"] == "cancelled"
+
+
+def test_apply_true_applies_the_result_when_the_job_finishes(server):
+    with server.client() as api:
+        api.put("/api/network", json={"cpgs": 1}).raise_for_status()
+        r = api.post("/api/compensate", json={"damage": {"RM": "unpowered"}, "method": "sa", "budget": 2, "apply": True,
+                                              "base_period": 5, "settings": SHORT_WALKS})
+        assert r.status_code == 202, r.text
+        job = wait_for(lambda: api.get(r.json()["url"]).json(), lambda j: j["applied"] is not None or j["error"], 60)
+        assert job["status"] == "done" and job["applied"].startswith("network of 3 CPGs"), job
+        assert job["result"]["before"]["setting"]["label"] == "5/s/s"
+        s = api.get("/api/state").json()
+        assert s["network"] == 3 and [c["period"] for c in s["cpgs"]] == job["best"]["periods"]
 
 
 @pytest.mark.parametrize(("body", "status", "where"), [
@@ -141,5 +159,10 @@ def test_no_damage_unknown_jobs_and_missing_token_are_refused(server):
         assert api.get("/api/compensate/nope").status_code == 404
         assert api.delete("/api/compensate/nope").status_code == 404
         assert api.post("/api/compensate/nope/apply").status_code == 404
-    r = httpx.post(f"{server.url}/api/compensate", json={"damage": {"RF": "lifted"}})
-    assert r.status_code == 401
+        url = api.post("/api/compensate", json={"damage": {"RF": "lifted"}, "method": "sa", "budget": 2}).json()["url"]
+        assert httpx.post(f"{server.url}/api/compensate", json={"damage": {"RF": "lifted"}}).status_code == 401
+        assert httpx.delete(f"{server.url}{url}").status_code == 401
+        assert httpx.post(f"{server.url}{url}/apply").status_code == 401
+        assert httpx.get(f"{server.url}{url}").status_code == 200  # reads are open
+        api.delete(url).raise_for_status()
+        assert wait_for(lambda: api.get(url).json(), lambda j: j["status"] == "cancelled", 60)["status"] == "cancelled"
