@@ -249,6 +249,18 @@ class Health(BaseModel):
     out for a backend without one."""
 
 
+class Trajectory(BaseModel):
+    """``GET /api/trajectory``: the body's path since the last reset, for a plot of the whole walk."""
+
+    points: list[list[float]]
+    """[x, y] world positions, m, oldest first (empty when the backend has no pose); thinned
+    evenly, so the whole walk fits a bounded number of points."""
+    every_updates: int
+    """Controller updates between two points (doubles whenever the path fills up)."""
+    step: int
+    """The update of the last point's state (as in ``State.step``)."""
+
+
 class Config(BaseModel):
     """``GET /api/config``: what the dashboard needs to embed the 3D view and talk to us."""
 
@@ -318,6 +330,8 @@ class Frame(BaseModel):
     """As in ``State``."""
     sensors: dict[str, float]
     """As in ``State``."""
+    loop: LoopStats
+    """The loop's self-measurement as of this update."""
 
 
 # --- WebSocket commands ----------------------------------------------------------------

@@ -91,8 +91,8 @@ class Snapshot:
             return None
         return Pose(**dict(zip(("x", "y", "z", "roll", "pitch", "yaw"), map(float, self.pose))))
 
-    def frame(self) -> Frame:
-        """The telemetry frame of this update (server.schemas.Frame)."""
+    def frame(self, loop: dict[str, Any]) -> Frame:
+        """The telemetry frame of this update (server.schemas.Frame); ``loop``: LoopStats.summary()."""
         return Frame(
             t=self.t,
             step=self.step,
@@ -113,6 +113,7 @@ class Snapshot:
             drive=self.drive,
             foot_sensors=self._foot_sensors_list(),
             sensors=self.sensors,
+            loop=loop,
         )
 
     def state(self, backend: str, loop: dict[str, Any]) -> State:
@@ -184,6 +185,27 @@ class LoopStats:
         }
 
 
+class PathTrace:
+    """World [x, y] positions since reset, bounded in memory: one kept every ``every_updates``;
+    when ``max_points`` are kept, every other one is dropped and the spacing doubles, so the
+    whole walk stays, evenly thinned. Appended by the loop thread, read by any thread."""
+
+    def __init__(self, max_points: int = 2000):
+        self.max_points = max_points
+        self.every_updates = 1
+        self.points: list[tuple[float, float]] = []
+        self._updates = 0
+
+    def add(self, x: float, y: float) -> None:
+        if self._updates % self.every_updates == 0:
+            self.points.append((x, y))
+            if len(self.points) > self.max_points:
+                # A new list, not an edit in place: a reader copying the old one is not disturbed.
+                self.points = self.points[::2]
+                self.every_updates *= 2
+        self._updates += 1
+
+
 class RobotSession:
     """Controller + backend + settings, driven by one paced loop thread."""
 
@@ -203,6 +225,7 @@ class RobotSession:
         self.drive = Direction.FORWARD
         self.damage: dict[str, LegDamage | None] = {leg: None for leg in LEGS}
         self._odometry = Odometry()
+        self.path = PathTrace()
         self._held = standing_commands()
         self._reset_robot()
 
@@ -372,6 +395,7 @@ class RobotSession:
         for leg, mode in self.damage.items():
             self.robot.set_damage(leg, mode)
         self._odometry = Odometry()
+        self.path = PathTrace()
         if obs.pose is not None:
             self._odometry.reset(obs.pose, obs.t)
         self._reset_pose = None if obs.pose is None else np.array(obs.pose, dtype=float)
@@ -467,6 +491,7 @@ class RobotSession:
         odometry = None
         if obs.pose is not None:
             self._odometry.update(obs.t, obs.pose)
+            self.path.add(float(obs.pose[0]), float(obs.pose[1]))
             o = self._odometry
             odometry = {"distance_m": o.distance_m, "lateral_deviation_m": o.lateral_deviation_m,
                         "heading_change_deg": o.heading_change_deg, "arrived": o.arrived,

@@ -95,7 +95,7 @@ class Telemetry:
                 # Serialised once per update, whatever the number of clients.
                 last = snapshot
                 try:
-                    text = snapshot.frame().model_dump_json()
+                    text = snapshot.frame(self.session.stats.summary()).model_dump_json()
                 except Exception:  # noqa: BLE001 - a bad frame is logged, the stream goes on
                     log.exception("could not serialise a telemetry frame")
                     text = None

@@ -7,7 +7,7 @@ from importlib.metadata import PackageNotFoundError, version
 from fastapi import APIRouter, Depends, Request
 
 from server.api.deps import get_session
-from server.schemas import Config, Health, State
+from server.schemas import Config, Health, State, Trajectory
 from server.session import RobotSession
 
 router = APIRouter(prefix="/api", tags=["state"])
@@ -33,6 +33,14 @@ async def health(session: RobotSession = Depends(get_session)) -> Health:
 @router.get("/state", response_model=State)
 async def state(session: RobotSession = Depends(get_session)) -> State:
     return session.latest.state(session.robot.name, session.stats.summary())
+
+
+@router.get("/trajectory", response_model=Trajectory)
+async def trajectory(session: RobotSession = Depends(get_session)) -> Trajectory:
+    """The path since the last reset: the whole walk, evenly thinned (session.PathTrace)."""
+    path, step = session.path, session.latest.step
+    every, points = path.every_updates, list(path.points)
+    return Trajectory(points=[[round(x, 4), round(y, 4)] for x, y in points], every_updates=every, step=step)
 
 
 @router.get("/config", response_model=Config)

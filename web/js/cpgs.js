@@ -88,7 +88,7 @@ export class CpgPanel {
   }
 
   render(f) {
-    const cpgs = describeCpgs(f, this.app.state);
+    const cpgs = describeCpgs(f);
     const signature = cpgs.map((c) => `${c.id}:${c.role}`).join(",");
     if (signature !== this.signature) {
       this.signature = signature;

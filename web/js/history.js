@@ -36,6 +36,16 @@ export class FrameHistory {
     }
   }
 
+  // The path since reset as the server kept it (GET /api/trajectory): the walk before this
+  // page opened. Frames append to it; frames already newer than it keep their last point.
+  seedPath(trajectory) {
+    const last = this.step.length ? this.step[this.step.length - 1] : null;
+    const points = trajectory.points.slice();
+    const newest = this.path[this.path.length - 1];
+    if (newest && last > trajectory.step) points.push(newest);
+    this.path = points;
+  }
+
   // Index of the first sample within the last `steps` controller updates.
   firstIndexWithin(steps) {
     const n = this.step.length;

@@ -87,7 +87,7 @@ export class LegsPanel {
   }
 
   render(f) {
-    const owners = legOwners(describeCpgs(f, this.app.state));
+    const owners = legOwners(describeCpgs(f));
     LEGS.forEach((leg, i) => {
       const v = this.views[leg];
       const damage = legDamage(f.legs, leg);

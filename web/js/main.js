@@ -37,9 +37,8 @@ async function send(method, path, body, key) {
   }
 }
 
-// frame: the latest telemetry frame; state: the latest /api/state (drive, loop statistics,
-// CPG roles and legs, which frames do not carry); config: /api/config.
-const app = { api, send, toast, pending, history: new FrameHistory(), frame: null, state: null, config: null };
+// frame: the latest telemetry frame (it carries everything the panels show); config: /api/config.
+const app = { api, send, toast, pending, history: new FrameHistory(), frame: null, config: null };
 
 app.plots = new LivePlots(app);
 app.compensate = new CompensatePanel(app);
@@ -65,8 +64,18 @@ function setConnection(state) {
   // While disconnected the panels show the last known state, dimmed.
   document.body.dataset.connection = state;
   showConnection();
-  // After a (re)connect the server may be a new process: read its configuration again.
-  if (state === "connected") loadConfig();
+  // After a (re)connect the server may be a new process: read its configuration again, and
+  // the path walked since its last reset, so the trajectory plot shows the whole walk.
+  if (state === "connected") {
+    loadConfig();
+    loadTrajectory();
+  }
+}
+
+async function loadTrajectory() {
+  try {
+    app.history.seedPath(await api("GET", "/api/trajectory"));
+  } catch { /* shown by the connection indicator */ }
 }
 
 async function loadConfig() {
@@ -119,16 +128,6 @@ function show3d() {
   if (frame.getAttribute("src") !== url) frame.src = url;
   link.href = url;
 }
-
-// Drive, loop statistics and CPG roles change rarely and are not in frames.
-const STATE_POLL_MS = 500;
-async function pollState() {
-  if ($("connection").dataset.state === "connected") {
-    try { app.state = await api("GET", "/api/state"); } catch { /* shown by the connection indicator */ }
-  }
-  setTimeout(pollState, STATE_POLL_MS);
-}
-pollState();
 
 // Frames arrive at 20 Hz or more; draw at most once per animation frame.
 let drawQueued = false;

@@ -46,16 +46,11 @@ function groupLegs(n, id) {
   return [LEGS[id]];
 }
 
-// Frames carry the fast-changing CPG fields only; role and legs come from /api/state when it
-// describes the same network, else from the grouping rule.
-export function describeCpgs(frame, state) {
+// Frames carry the fast-changing CPG fields only; role and legs follow from the grouping
+// rule of the network (amosii.md §4: CPG 0 is the master).
+export function describeCpgs(frame) {
   const cpgs = frame.cpgs || [];
-  const known = state && state.cpgs && state.cpgs.length === cpgs.length ? state.cpgs : null;
-  return cpgs.map((c, i) => ({
-    ...c,
-    role: known ? known[i].role : c.id === 0 ? "master" : "client",
-    legs: known ? known[i].legs : groupLegs(cpgs.length, c.id),
-  }));
+  return cpgs.map((c) => ({ ...c, role: c.id === 0 ? "master" : "client", legs: groupLegs(cpgs.length, c.id) }));
 }
 
 export function legOwners(cpgs) {

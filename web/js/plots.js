@@ -83,7 +83,7 @@ export class LivePlots {
 
   render(f) {
     const h = this.app.history;
-    const cpgs = describeCpgs(f, this.app.state);
+    const cpgs = describeCpgs(f);
 
     // Fig. 7: one series per CPG of the current network.
     this.cpgPlot.ensure(cpgs.map((c) => ({ label: cpgName(c, cpgs.length), colour: CPG_COLOURS[c.id % CPG_COLOURS.length] })));

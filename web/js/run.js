@@ -95,10 +95,9 @@ export class RunControls {
       this.estopClear.hidden = !f.estop;
       $("estop-banner").hidden = !f.estop;
     }
-    const state = this.app.state;
-    if (state && !p.isHeld("drive")) this.showDrive(state.drive);
+    if (!p.isHeld("drive")) this.showDrive(f.drive);
     $("clock-t").textContent = `t ${f.t.toFixed(1)} s · update ${f.step}`;
-    const loop = state && state.loop;
+    const loop = f.loop;
     if (loop) {
       const target = loop.target_hz === null ? "unpaced" : `${loop.target_hz.toFixed(0)} Hz`;
       $("clock-loop").textContent = `loop ${loop.rate_hz.toFixed(1)} Hz / ${target} · jitter p99 ${loop.jitter_ms_p99.toFixed(1)} ms`;
