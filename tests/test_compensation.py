@@ -15,7 +15,7 @@ from server.experiments import TrialResult, TrialSettings, run_trial
 
 class KnownObjective:
     """A landscape with one known best: squared distance of the genes to a target, blurred
-    by noise that shrinks with the walk length like a short trial's measurement does."""
+    on short screening walks (a fidelity in seconds) like a short trial's measurement is."""
 
     def __init__(self, target, noise=0.0):
         self.target = np.asarray(target)
@@ -23,13 +23,13 @@ class KnownObjective:
         self.trials = 0
         self.calls = []
 
-    def __call__(self, candidates, distance_m):
+    def __call__(self, candidates, fidelity=None):
         self.trials += len(candidates)
-        self.calls.append((len(candidates), distance_m))
+        self.calls.append((len(candidates), fidelity))
         costs = []
         for c in candidates:
             true = float(np.sum((np.asarray(c.genes) - self.target) ** 2))
-            blur = self.noise * (2.0 - distance_m) * np.sin(7.0 * sum(c.genes) + distance_m)
+            blur = 0.0 if fidelity is None else self.noise * np.sin(7.0 * sum(c.genes) + fidelity) * 15.0 / fidelity
             costs.append(true + blur)
         return costs
 
@@ -55,8 +55,8 @@ def test_exhaustive_search_finds_the_known_best_of_the_3_cpg_space():
     result = successive_halving(list(CompensationSpace(3)), objective)
     assert result.best.genes == target
     assert result.best_cost == pytest.approx(0.0)
-    # Every candidate screened once on short walks, a third on the next rung, a ninth at 2 m.
-    assert [n for n, _ in objective.calls][:1] == [2]
+    # Every candidate screened once on 6 s walks, a third on 15 s walks, a ninth on full walks.
+    assert [f for _, f in objective.calls] == [6.0] * 90 + [15.0] * 30 + [None] * 10
     assert objective.trials == 180 + 60 + 20
     assert [c.genes for c, _ in result.ranking][0] == target
 
@@ -70,7 +70,7 @@ def test_optimizers_find_the_best_of_the_6_cpg_space(method):
         result = simulated_annealing(space, objective, budget=400, seed=3, start=space.uncompensated(4), t0=2.0, t_end=0.05)
     else:
         result = tpe(space, objective, budget=300, seed=3)
-    start_cost = objective([space.uncompensated(4)], 2.0)[0]
+    start_cost = objective([space.uncompensated(4)])[0]
     assert result.best_cost <= 1.0 < start_cost  # at most one gene off the optimum of 38 880
     assert result.evaluations <= 410
 
@@ -104,6 +104,12 @@ def test_walk_cost_ranks_straight_fast_walks_first():
     assert walk_cost(fallen, 2.0) == pytest.approx(NOT_ARRIVED_COST + 0.75)
     # A short walk is ranked on the 2 m scale: constant curvature, quadratic deviation.
     assert walk_cost(walk(0.01, 1.0, 0.05, distance=0.5), 0.5) == pytest.approx(walk_cost(walk(0.16, 4.0, 0.05), 2.0))
+    # A screening walk cut off by its time limit is measured where it stopped ...
+    cut = TrialResult(seed=0, outcome="timeout", arrived=False, lateral_deviation_m=None, distance_m=0.5,
+                      heading_change_deg=1.0, mean_speed_m_s=0.05, time_s=10.0, final_lateral_m=0.01)
+    assert walk_cost(cut, 2.0, screening=True) == pytest.approx(walk_cost(walk(0.16, 4.0, 0.05), 2.0))
+    # ... while a full walk that ran out of time did not arrive.
+    assert walk_cost(cut, 2.0) == pytest.approx(NOT_ARRIVED_COST + 0.75)
 
 
 SHORT = dict(distance_m=0.25, settle_s=0.5, warmup_updates=400)
@@ -115,9 +121,9 @@ def test_real_objective_matches_independent_trials_and_picks_their_best():
     candidates = [Candidate.from_setting(p, (False, True, True)) for p in ((4, 4, 4), (5, 5, 5), (8, 8, 8))]
     with TrialRunner(workers=2) as runner:
         objective = TrialObjective(base, runner, seeds=(11,))
-        result = successive_halving(candidates, objective, rungs_m=(0.25,))
-    direct = {c: walk_cost(run_trial(objective.settings(c, 0.25), 11), 0.25) for c in candidates}
-    assert {c: objective.cost(c, 0.25) for c in candidates} == direct
+        result = successive_halving(candidates, objective, rungs=(None,))
+    direct = {c: walk_cost(run_trial(objective.settings(c), 11), 0.25) for c in candidates}
+    assert {c: objective.cost(c) for c in candidates} == direct
     assert result.best == min(direct, key=direct.get)
     assert objective.trials == 3
 
@@ -128,7 +134,7 @@ def test_ray_local_gives_the_same_costs_as_the_process_pool():
     costs = {}
     for name, runner in (("pool", TrialRunner(workers=2)), ("ray", TrialRunner(workers=2, ray_address="local"))):
         with runner:
-            costs[name] = TrialObjective(base, runner, seeds=(5,))(candidates, 0.25)
+            costs[name] = TrialObjective(base, runner, seeds=(5,))(candidates, 3.0)
     assert costs["ray"] == costs["pool"]
 
 

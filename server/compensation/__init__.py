@@ -3,8 +3,9 @@ that walk the damaged robot straight again, measured in headless simulated trial
 
 The paper tunes the periods by hand and names automatic tuning as future work; its
 follow-up (Ren et al., Information Sciences 2015) learned them by simulated annealing.
-Here: for 3 CPGs the whole space (180 settings) by successive halving on short walks; for 6
-CPGs (38 880 settings) optuna's TPE on short walks, with simulated annealing as the baseline.
+Here: for 3 CPGs the whole space (180 settings) by successive halving (6 s walks, the best
+third 15 s walks, the best ninth full 2 m walks); for 6 CPGs (38 880 settings) optuna's TPE
+on 10 s walks, with simulated annealing on full walks as the baseline.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from .search import Cancelled, SearchResult, simulated_annealing, successive_hal
 from .space import Candidate, CompensationSpace
 
 METHODS = ("auto", "exhaustive", "sa", "tpe")
-#: Trials a 6-CPG search may spend by default (SA at full length, TPE on 1 m screening walks).
+#: Trials a 6-CPG search may spend by default (SA on full walks, TPE on 10 s screening walks).
 DEFAULT_BUDGET = {"sa": 60, "tpe": 80}
 
 
@@ -87,7 +88,6 @@ def compensate(
         n_cpgs=n_cpgs, periods=(base_period,) * n_cpgs, synchronized=(True,) * (n_cpgs - 1),
         damage=tuple(sorted(damage.items())),
     )
-    full = base.distance_m  # short walks for screening are fractions of it
     started = time.perf_counter()
     cancelled = False
     with TrialRunner(workers, ray_address) as runner:
@@ -95,20 +95,20 @@ def compensate(
         kw = dict(batch=max(2, runner.workers), progress=progress or (lambda *_: None), cancel=cancel)
         try:
             if method == "exhaustive":
-                result = successive_halving(list(space), objective, rungs_m=(full / 4, full / 2, full), method="exhaustive", **kw)
+                result = successive_halving(list(space), objective, method="exhaustive", **kw)
             elif method == "sa":
                 result = simulated_annealing(
                     space, objective, budget or DEFAULT_BUDGET["sa"], seed,
-                    start=space.uncompensated(base_period), distance_m=full, **kw,
+                    start=space.uncompensated(base_period), **kw,
                 )
             else:
-                result = tpe(space, objective, budget or DEFAULT_BUDGET["tpe"], seed, screen_distance_m=full / 2, distance_m=full, **kw)
+                result = tpe(space, objective, budget or DEFAULT_BUDGET["tpe"], seed, **kw)
         except Cancelled as stop:
             result, cancelled = stop.result, True
         before_candidate = space.uncompensated(base_period)
-        objective([before_candidate], full)
-        before = objective.results[(before_candidate, full)][0]
-        after = objective.results[(result.best, full)][0] if result.best else None
+        objective([before_candidate])
+        before = objective.results[(before_candidate, None)][0]
+        after = objective.results[(result.best, None)][0] if result.best else None
     return CompensationResult(
         damage=dict(damage), n_cpgs=n_cpgs, method=method, search=result,
         wall_time_s=time.perf_counter() - started,

@@ -1,14 +1,16 @@
 """The compensation objective: candidates measured in headless simulated trials of the
 damaged robot (issue 7), on a local process pool or as Ray tasks.
 
-The cost of a walk of length D (m, 2.0 at full fidelity) is, in metres at 2 m:
+A candidate is measured at a fidelity: ``None`` is the full walk (the trial settings'
+distance, 2 m by default: the paper's measure), a number is a short screening walk of that
+many seconds. The cost of a walk that covered D metres is, in metres at 2 m:
 
-    (2/D)²·|lateral deviation at D| + heading_weight_m·(2/D)·|heading change|
+    (2/D)²·|lateral deviation| + heading_weight_m·(2/D)·|heading change|
         + speed_weight_m·max(0, 1 − speed / good_speed)
 
 (a path of constant curvature deviates ∝ D² and turns ∝ D, so short walks rank on the same
-scale). A walk that falls over, stalls or runs out of time costs NOT_ARRIVED_COST plus the
-share of the distance it did not cover.
+scale as full ones). A walk that falls over or stalls, or a full walk that runs out of time,
+costs NOT_ARRIVED_COST plus the share of the distance it did not cover.
 """
 
 from __future__ import annotations
@@ -38,13 +40,20 @@ class CostWeights:
     """Trials get distance / slowest speed of simulated time to arrive."""
 
 
-def walk_cost(result: TrialResult, distance_m: float, weights: CostWeights = CostWeights()) -> float:
-    """Cost of one measured walk (see module doc); lower is better."""
-    if not result.arrived or result.lateral_deviation_m is None:
-        return NOT_ARRIVED_COST + max(0.0, 1.0 - result.distance_m / distance_m)
-    scale = FULL_DISTANCE_M / distance_m
+def walk_cost(result: TrialResult, target_distance_m: float, weights: CostWeights = CostWeights(), screening: bool = False) -> float:
+    """Cost of one measured walk (see module doc); lower is better.
+
+    ``screening``: a walk cut off by its time limit is measured where it stopped.
+    """
+    if result.arrived and result.lateral_deviation_m is not None:
+        distance, lateral = target_distance_m, result.lateral_deviation_m
+    elif screening and result.outcome == "timeout" and result.distance_m > 0.02:
+        distance, lateral = result.distance_m, result.final_lateral_m
+    else:
+        return NOT_ARRIVED_COST + max(0.0, 1.0 - result.distance_m / target_distance_m)
+    scale = FULL_DISTANCE_M / distance
     return (
-        scale**2 * abs(result.lateral_deviation_m)
+        scale**2 * abs(lateral)
         + weights.heading_weight_m * scale * abs(math.radians(result.heading_change_deg))
         + weights.speed_weight_m * max(0.0, 1.0 - result.mean_speed_m_s / weights.good_speed_m_s)
     )
@@ -98,11 +107,16 @@ class TrialRunner:
         return [run_trial(s, seed) for s, seed in jobs]
 
 
-class TrialObjective:
-    """Cost of candidates for one damage case; every (candidate, distance) is run once.
+Fidelity = float | None
+"""None: the full walk; seconds: a screening walk that long."""
 
-    ``base`` carries the damage, grouping and everything but the periods; each candidate's
-    cost is the mean over ``seeds`` (perturbed trials, see SimRobot's PerturbationSpec).
+
+class TrialObjective:
+    """Cost of candidates for one damage case; every (candidate, fidelity) is run once.
+
+    ``base`` carries the damage, grouping, full distance and everything but the periods;
+    each candidate's cost is the mean over ``seeds`` (perturbed trials, see SimRobot's
+    PerturbationSpec).
     """
 
     def __init__(self, base: TrialSettings, runner: TrialRunner, seeds: Sequence[int] = (0,), weights: CostWeights = CostWeights()):
@@ -113,24 +127,23 @@ class TrialObjective:
         self.results: dict[tuple[Candidate, float], list[TrialResult]] = {}
         self.trials = 0
 
-    def settings(self, candidate: Candidate, distance_m: float = FULL_DISTANCE_M) -> TrialSettings:
+    def settings(self, candidate: Candidate, fidelity: Fidelity = None) -> TrialSettings:
         if candidate.n_cpgs != self.base.n_cpgs:
             raise ValueError(f"candidate for {candidate.n_cpgs} CPGs, trials have {self.base.n_cpgs}")
-        return replace(
-            self.base, periods=candidate.periods, synchronized=candidate.synchronized[1:],
-            distance_m=distance_m, max_time_s=distance_m / self.weights.slowest_speed_m_s,
-        )
+        max_time_s = self.base.distance_m / self.weights.slowest_speed_m_s if fidelity is None else fidelity
+        return replace(self.base, periods=candidate.periods, synchronized=candidate.synchronized[1:], max_time_s=max_time_s)
 
-    def __call__(self, candidates: Sequence[Candidate], distance_m: float) -> list[float]:
-        todo = [c for c in dict.fromkeys(candidates) if (c, distance_m) not in self.results]
-        jobs = [(self.settings(c, distance_m), seed) for c in todo for seed in self.seeds]
+    def __call__(self, candidates: Sequence[Candidate], fidelity: Fidelity = None) -> list[float]:
+        todo = [c for c in dict.fromkeys(candidates) if (c, fidelity) not in self.results]
+        jobs = [(self.settings(c, fidelity), seed) for c in todo for seed in self.seeds]
         results = self.runner.run(jobs)
         self.trials += len(jobs)
         n = len(self.seeds)
         for i, c in enumerate(todo):
-            self.results[(c, distance_m)] = results[i * n : (i + 1) * n]
-        return [self.cost(c, distance_m) for c in candidates]
+            self.results[(c, fidelity)] = results[i * n : (i + 1) * n]
+        return [self.cost(c, fidelity) for c in candidates]
 
-    def cost(self, candidate: Candidate, distance_m: float) -> float:
-        runs = self.results[(candidate, distance_m)]
-        return sum(walk_cost(r, distance_m, self.weights) for r in runs) / len(runs)
+    def cost(self, candidate: Candidate, fidelity: Fidelity = None) -> float:
+        runs = self.results[(candidate, fidelity)]
+        screening = fidelity is not None
+        return sum(walk_cost(r, self.base.distance_m, self.weights, screening) for r in runs) / len(runs)

@@ -1,14 +1,15 @@
 """Searches over a :class:`CompensationSpace` (issue 7).
 
 Every search asks an :class:`Objective` for the costs of batches of candidates (a batch
-runs in parallel) at a fidelity (the length of the walk, m), and stops early when its
-``cancel`` event is set. Lower cost is better.
+runs in parallel) at a fidelity (None = the full walk, or a screening walk of so many
+seconds), and stops early when its ``cancel`` event is set. Lower cost is better.
 
 - :func:`successive_halving`: every candidate on short walks, the best third on longer ones,
-  the best at full length. Over the whole space it is the exhaustive search for 3 CPGs.
-- :func:`simulated_annealing`: the follow-up paper's optimizer (Ren et al. 2015), the baseline.
+  the best on full walks. Over the whole space it is the exhaustive search for 3 CPGs.
+- :func:`simulated_annealing`: the follow-up paper's optimizer (Ren et al. 2015), the baseline,
+  on full walks.
 - :func:`tpe`: optuna's tree-structured Parzen estimator on short walks, then the best few
-  candidates re-measured at full length.
+  candidates re-measured on full walks.
 """
 
 from __future__ import annotations
@@ -23,8 +24,12 @@ import numpy as np
 from .space import Candidate, CompensationSpace
 
 
+Fidelity = float | None
+"""None: the full walk; seconds: a screening walk that long."""
+
+
 class Objective(Protocol):
-    def __call__(self, candidates: Sequence[Candidate], distance_m: float) -> list[float]: ...
+    def __call__(self, candidates: Sequence[Candidate], fidelity: Fidelity = None) -> list[float]: ...
 
     trials: int
     """Simulated trials run so far (cached repeats not counted)."""
@@ -98,29 +103,30 @@ class _Tracker:
 def successive_halving(
     candidates: Sequence[Candidate],
     objective: Objective,
-    rungs_m: Sequence[float] = (0.5, 1.0, 2.0),
+    rungs: Sequence[Fidelity] = (6.0, 15.0, None),
     eta: int = 3,
     batch: int = 2,
     progress: Progress = _noop,
     cancel: threading.Event | None = None,
     method: str = "successive_halving",
 ) -> SearchResult:
-    """Measure every candidate at ``rungs_m[0]``, keep the best 1/eta for the next rung, ...
+    """Measure every candidate at ``rungs[0]``, keep the best 1/eta for the next rung, ...
 
-    With a single rung this is a plain exhaustive search at that length.
+    The last rung should be the full walk (None). With a single rung this is a plain
+    exhaustive search.
     """
     pool = sorted(set(candidates))
     sizes = [len(pool)]
-    for _ in rungs_m[1:]:
+    for _ in rungs[1:]:
         sizes.append(max(1, math.ceil(sizes[-1] / eta)))
     tracker = _Tracker(method, objective, sum(sizes), progress, cancel)
-    for rung, (distance, size) in enumerate(zip(rungs_m, sizes)):
+    for rung, (fidelity, size) in enumerate(zip(rungs, sizes)):
         pool = pool[:size]
         costs: dict[Candidate, float] = {}
         for chunk in _batches(pool, batch):
-            values = objective(chunk, distance)
+            values = objective(chunk, fidelity)
             costs.update(zip(chunk, values))
-            tracker.record(chunk, values, full=rung == len(rungs_m) - 1)
+            tracker.record(chunk, values, full=rung == len(rungs) - 1)
         pool = sorted(pool, key=lambda c: (costs[c], c))
     return tracker.result()
 
@@ -131,7 +137,6 @@ def simulated_annealing(
     budget: int,
     seed: int,
     start: Candidate | None = None,
-    distance_m: float = 2.0,
     t0: float = 0.3,
     t_end: float = 0.01,
     batch: int = 2,
@@ -146,13 +151,13 @@ def simulated_annealing(
     rng = np.random.default_rng(seed)
     tracker = _Tracker("simulated_annealing", objective, budget, progress, cancel)
     current = start if start is not None else space.random(rng)
-    cost = objective([current], distance_m)[0]
+    cost = objective([current])[0]
     tracker.record([current], [cost], full=True)
     steps = max(1, (budget - 1) // batch)
     for k in range(steps):
         temperature = t0 * (t_end / t0) ** (k / max(1, steps - 1))
         proposals = [space.neighbour(current, rng) for _ in range(batch)]
-        costs = objective(proposals, distance_m)
+        costs = objective(proposals)
         tracker.record(proposals, costs, full=True)
         j = int(np.argmin(costs))
         if costs[j] <= cost or rng.random() < math.exp(-(costs[j] - cost) / temperature):
@@ -165,14 +170,13 @@ def tpe(
     objective: Objective,
     budget: int,
     seed: int,
-    screen_distance_m: float = 1.0,
-    distance_m: float = 2.0,
+    screen_s: float = 10.0,
     finalists: int = 6,
     batch: int = 2,
     progress: Progress = _noop,
     cancel: threading.Event | None = None,
 ) -> SearchResult:
-    """Optuna's TPE sampler on ``screen_distance_m`` walks, the best ``finalists`` at full length."""
+    """Optuna's TPE sampler on ``screen_s`` walks, the best ``finalists`` on full walks."""
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -185,12 +189,12 @@ def tpe(
         proposals = [
             Candidate(tuple(t.suggest_int(f"g{i}", 0, c - 1) for i, c in enumerate(space.choices))) for t in trials
         ]
-        costs = objective(proposals, screen_distance_m)
+        costs = objective(proposals, screen_s)
         for trial, candidate, value in zip(trials, proposals, costs):
             study.tell(trial, value)
             screened[candidate] = value
         tracker.record(proposals, costs, full=False)
     best = sorted(screened, key=lambda c: (screened[c], c))[:finalists]
     for chunk in _batches(best, batch):
-        tracker.record(chunk, objective(chunk, distance_m), full=True)
+        tracker.record(chunk, objective(chunk), full=True)
     return tracker.result()
