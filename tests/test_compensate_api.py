@@ -166,3 +166,25 @@ def test_no_damage_unknown_jobs_and_missing_token_are_refused(server):
         assert httpx.get(f"{server.url}{url}").status_code == 200  # reads are open
         api.delete(url).raise_for_status()
         assert wait_for(lambda: api.get(url).json(), lambda j: j["status"] == "cancelled", 60)["status"] == "cancelled"
+
+
+def test_stopping_the_server_stops_a_running_job_and_its_workers(tmp_path):
+    server = LiveServer(tmp_path, "--experiment-workers", "2").start()
+    try:
+        with server.client() as api:
+            url = api.post("/api/compensate", json={"damage": {"RF": "lifted"}, "method": "sa", "budget": 200,
+                                                    "settings": SHORT_WALKS}).json()["url"]
+            wait_for(lambda: api.get(url).json(), lambda j: j["trials_done"] >= 3, 60)
+        pids = job_processes(server.process.pid)
+        assert len(pids) == 3  # the job process and its two trial workers
+        assert server.stop() == 0
+    finally:
+        server.kill()
+
+    def alive(pid: int) -> bool:
+        try:
+            return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+        except OSError:
+            return False
+
+    assert wait_for(lambda: [p for p in pids if alive(p)], lambda left: not left, 10) == []
