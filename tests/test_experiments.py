@@ -99,9 +99,9 @@ def test_reduced_fig10_orders_the_curvature():
     bends the path back to the left (paper §IV.A). Heading change per metre of the
     unperturbed robot over 0.6 m.
 
-    Only this part of the paper's order holds in this model: 4, 5 and 6 bend the path
-    about equally (docs/simulation.md has the five-trial numbers), so their mutual order
-    is not asserted.
+    The order among 4, 5 and 6 (4 bends furthest left) shows in this model in five-trial
+    means at 2 m and in 4 of 5 trials (docs/simulation.md), not reliably in one short
+    run, so it is not asserted here.
     """
     turn = {}
     overrides = {"distance_m": 0.6, "max_time_s": 80.0, "perturbation": None}

@@ -100,7 +100,11 @@ def test_ctr_locked_leg_holds_ctr_while_tc_moves(robot):
     ctrl = _tripod()
     robot.set_damage("RM", LegDamage.CTR_LOCKED)
     robot.reset(0)
-    obs = _walk(robot, ctrl, 6.0)[20:]
+    obs, swing = [], []
+    for _ in range(120):
+        obs.append(robot.apply(ctrl.step()))
+        swing.append(ctrl.swing.copy())
+    obs, swing = obs[20:], np.array(swing[20:])
     q = np.array([o.joints for o in obs])
     rm, lm = LEGS.index("RM"), LEGS.index("LM")
     stance = commands_to_joint_angles(standing_commands())[CTR.start + rm]
@@ -108,8 +112,11 @@ def test_ctr_locked_leg_holds_ctr_while_tc_moves(robot):
     assert np.ptp(q[:, TC.start + rm]) > math.radians(30), "TC still driven"
     assert np.ptp(q[:, FTI.start + rm]) > math.radians(4), "FTi still driven"
     assert np.ptp(q[:, CTR.start + lm]) > math.radians(20), "a healthy leg lifts"
-    # The locked leg never lifts its foot clear: it stays in contact nearly always.
-    assert np.mean([o.contacts[rm] for o in obs]) > 0.8
+    # While its commands say swing, the locked foot stays down; healthy feet mostly lift.
+    contacts = np.array([o.contacts for o in obs])
+    swing_contact = np.array([contacts[swing[:, i], i].mean() for i in range(6)])
+    assert swing_contact[rm] > 0.6, swing_contact
+    assert np.delete(swing_contact, rm).mean() < 0.5, swing_contact
     # Repaired live: it lifts again.
     robot.set_damage("RM", None)
     q = np.array([o.joints for o in _walk(robot, ctrl, 4.0)])

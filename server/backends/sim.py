@@ -98,7 +98,8 @@ class SimRobot:
     - ``gui`` (False): open the PyBullet GUI instead of DIRECT.
     - ``friction`` (1.0): Coulomb friction of foot and floor (PyBullet multiplies the two;
       the floor is 1.0, so this is the effective coefficient).
-    - ``servo_gain_per_s`` (20.0): servo speed per rad of angle error, 1/s.
+    - ``servo_gain_per_s`` (10.0): servo speed per rad of angle error, 1/s (a 0.1 s time
+      constant; calibrated, docs/simulation.md).
     - ``foot_stiffness_n_m`` (1000), ``foot_damping_n_s_m`` (40): the compliant foot
       contact that stands in for the foot spring (docs/simulation.md).
     - ``perturbation`` (None): a :class:`PerturbationSpec` to draw one per seed, or None.
@@ -116,7 +117,7 @@ class SimRobot:
         physics_dt_s: float | None = None,
         gui: bool = False,
         friction: float = 1.0,
-        servo_gain_per_s: float = 20.0,
+        servo_gain_per_s: float = 10.0,
         foot_stiffness_n_m: float = 1000.0,
         foot_damping_n_s_m: float = 40.0,
         perturbation: PerturbationSpec | None = None,
