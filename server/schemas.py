@@ -405,6 +405,8 @@ class JobStatus(str, enum.Enum):
     FAILED = "failed"
     INTERRUPTED = "interrupted"
     """The server stopped while the job ran."""
+    CANCELLED = "cancelled"
+    """Cancelled by a user (``DELETE /api/experiments/{id}``); its processes were stopped."""
 
 
 class ExperimentInfo(BaseModel):

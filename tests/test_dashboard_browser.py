@@ -60,3 +60,21 @@ def test_drive_network_and_loop_come_from_frames_without_polling_the_state(brows
             api.put("/api/drive", json={"direction": "forward"})
             api.put("/api/network", json={"cpgs": 3})
         page.close()
+
+
+def test_the_cancel_button_stops_a_running_experiment(browser, server):
+    with server.client() as api:
+        job = api.post("/api/experiments", json={"name": "fig10", "trials": 50, "seed": 2}).json()["id"]
+    page, problems = open_dashboard(browser, server)
+    try:
+        page.click("#tab-experiments")
+        row = page.locator(f'#exp-list li[data-id="{job}"]')
+        expect(row.locator(".meta")).to_contain_text("running", timeout=10_000)
+        row.locator("button.cancel").click()
+        expect(row.locator(".meta")).to_contain_text("cancelled", timeout=15_000)
+        expect(row.locator("button.cancel")).to_be_hidden()
+        with server.client() as api:
+            assert api.get(f"/api/experiments/{job}").json()["status"] == "cancelled"
+        problems.assert_none()
+    finally:
+        page.close()

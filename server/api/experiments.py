@@ -7,6 +7,7 @@ status, progress and results are committed to SQLite as they arrive.
 
 from __future__ import annotations
 
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -24,6 +25,9 @@ router = APIRouter(prefix="/api/experiments", tags=["experiments"])
 
 #: Jobs waiting or running at most; more is refused (409) rather than queued for hours.
 MAX_PENDING = 8
+#: How long a cancel waits for the running job's processes to stop (server.jobs: SIGTERM,
+#: then SIGKILL after 5 s) before it answers with the status as it is.
+CANCEL_WAIT_S = 10.0
 
 
 def experiment_arguments(name: str, settings: dict[str, Any]) -> dict[str, Any]:
@@ -61,6 +65,10 @@ class ExperimentRunner:
     def __init__(self, storage: Storage, workers: int | None):
         self.storage = storage
         self.workers = workers
+        # Guards a job's move out of "queued" (started or cancelled) and the cancel requests.
+        self._lock = threading.Lock()
+        self._cancel_requested: set[str] = set()
+        self._finished: dict[str, threading.Event] = {}
         self._queue = JobQueue("experiments", self._run_job, self._job_failed)
 
     def out_dir(self, job_id: str) -> Path:
@@ -74,6 +82,22 @@ class ExperimentRunner:
         self._queue.put(job_id)
         return job_id
 
+    def cancel(self, job_id: str) -> bool:
+        """Cancel a queued job at once, or stop a running one and its workers (waiting up to
+        CANCEL_WAIT_S for them). False when the job had already ended."""
+        with self._lock:
+            status = self.storage.experiment(job_id)["status"]
+            if status == JobStatus.QUEUED.value:
+                self.storage.update_experiment(job_id, status=JobStatus.CANCELLED, finished=time.time())
+                return True
+            if status != JobStatus.RUNNING.value:
+                return False
+            self._cancel_requested.add(job_id)
+            finished = self._finished.get(job_id)
+        if finished is not None:
+            finished.wait(CANCEL_WAIT_S)
+        return True
+
     def close(self) -> None:
         """Stop the running job (and its workers) and the runner; queued jobs stay queued
         in the database and are reported interrupted at the next start."""
@@ -83,18 +107,34 @@ class ExperimentRunner:
         self.storage.update_experiment(job_id, status=JobStatus.FAILED, error=str(error), finished=time.time())
 
     def _run_job(self, job_id: str) -> None:
-        job = self.storage.experiment(job_id)
+        with self._lock:
+            job = self.storage.experiment(job_id)
+            if job["status"] != JobStatus.QUEUED.value:  # cancelled while it waited
+                return
+            self.storage.update_experiment(job_id, status=JobStatus.RUNNING)
+            finished = self._finished[job_id] = threading.Event()
+        try:
+            self._run_started_job(job)
+        finally:
+            with self._lock:
+                self._cancel_requested.discard(job_id)
+                del self._finished[job_id]
+            finished.set()
+
+    def _run_started_job(self, job: dict[str, Any]) -> None:
+        job_id = job["id"]
         out_dir = self.out_dir(job_id)
         out_dir.mkdir(parents=True, exist_ok=True)
         process = JobProcess(
             _experiment_work, (job["name"], job["trials"], job["seed"], job["settings"], str(out_dir), self.workers),
             name=f"experiment-{job_id}",
         )
-        self.storage.update_experiment(job_id, status=JobStatus.RUNNING)
         stopping = self._queue.stopping
         outcome = process.run(lambda value: self.storage.update_experiment(job_id, progress=min(1.0, float(value))),
-                              stopping.is_set)
-        if outcome is None:
+                              lambda: stopping.is_set() or job_id in self._cancel_requested)
+        if outcome is None and job_id in self._cancel_requested:
+            self.storage.update_experiment(job_id, status=JobStatus.CANCELLED, finished=time.time())
+        elif outcome is None:
             status = JobStatus.INTERRUPTED if stopping.is_set() else JobStatus.FAILED
             self.storage.update_experiment(job_id, status=status, finished=time.time(),
                                            error=f"the job process ended with exit code {process.exitcode}")
@@ -147,6 +187,18 @@ def _job(runner: ExperimentRunner, job_id: str) -> dict[str, Any]:
 
 @router.get("/{job_id}", response_model=ExperimentInfo, responses={404: {"description": "no such experiment"}})
 def get_one(job_id: str, runner: ExperimentRunner = Depends(_runner)) -> ExperimentInfo:
+    return _info(_job(runner, job_id))
+
+
+@router.delete("/{job_id}", response_model=ExperimentInfo, dependencies=[Depends(require_token)],
+               responses={**MUTATION_RESPONSES, 404: {"description": "no such experiment"},
+                          409: {"description": "the job has already ended"}})
+def cancel(job_id: str, runner: ExperimentRunner = Depends(_runner)) -> ExperimentInfo:
+    """Cancel a job: a queued one never runs, a running one's processes (job and workers)
+    are stopped; answers with its status then (``cancelled``). An ended job → 409."""
+    _job(runner, job_id)
+    if not runner.cancel(job_id):
+        raise HTTPException(409, f"experiment {job_id!r} has already ended ({_job(runner, job_id)['status']})")
     return _info(_job(runner, job_id))
 
 

@@ -145,16 +145,25 @@ export class ExperimentsView {
       const pct = Math.round(job.progress * 100);
       li.innerHTML = `
         <div><div class="title"></div><div class="meta"></div></div>
-        <button class="btn">Show</button>
+        <div><button class="btn show">Show</button> <button class="btn cancel">Cancel</button></div>
         <progress max="100" value="${pct}" aria-label="progress">${pct}%</progress>`;
       li.querySelector(".title").textContent = `${job.name} · ${job.trials} trial${job.trials === 1 ? "" : "s"} · seed ${job.seed}`;
       li.querySelector(".meta").textContent = `${job.status}${job.status === "running" ? ` ${pct}%` : ""} · ${fmtTime(job.created)}`;
-      const button = li.querySelector("button");
+      const button = li.querySelector("button.show");
       button.setAttribute("aria-label", `Show ${job.name} run of ${fmtTime(job.created)}`);
       button.addEventListener("click", () => {
         this.selected = job.id;
         this.renderList();
         this.renderResult();
+      });
+      // A queued job is dropped, a running one stopped with its worker processes.
+      const cancel = li.querySelector("button.cancel");
+      cancel.hidden = job.status !== "queued" && job.status !== "running";
+      cancel.setAttribute("aria-label", `Cancel ${job.name} run of ${fmtTime(job.created)}`);
+      cancel.addEventListener("click", async () => {
+        cancel.disabled = true;
+        if (await this.app.send("DELETE", `/api/experiments/${job.id}`)) this.app.toast(`${job.name} cancelled`);
+        await this.refresh();
       });
       return li;
     }));
