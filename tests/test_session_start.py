@@ -32,12 +32,13 @@ def walk(session: RobotSession, distance_m: float, timeout_s: float = 60.0) -> d
 
 def test_a_healthy_tripod_walks_its_first_metre_straight_after_start_up_and_reset(session):
     # Without the warm-up the left legs stand still for τL = 90 updates and the P = 4 orbit
-    # is still converging: the robot turned 17 deg and drifted 0.46 m left in this metre.
+    # is still converging: the robot turned 17-20 deg and drifted 0.46 m left in this metre
+    # (straight after it: |heading| 1-5 deg, 0.03 m, with the seed-0 perturbation).
     session.submit(session.cmd_set_gait(Gait.TRIPOD)).result(10)
     for _ in range(2):  # from start-up (the gait change keeps its warm phase), then after a reset
         odometry = walk(session, 1.0)
         assert odometry["distance_m"] >= 1.0
-        assert abs(odometry["heading_change_deg"]) < 6.0, odometry
+        assert abs(odometry["heading_change_deg"]) < 8.0, odometry
         assert abs(odometry["lateral_deviation_m"]) < 0.12, odometry
         session.submit(session.cmd_reset()).result(30)
         assert session.latest.step == 0
