@@ -19,7 +19,7 @@ import threading
 import time
 import uuid
 from dataclasses import fields
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 from fastapi import APIRouter, Depends, FastAPI, HTTPException, Request
 
@@ -33,16 +33,21 @@ from server.schemas import (
 )
 from server.session import CommandError, RobotSession
 
+if TYPE_CHECKING:
+    from server.experiments import TrialSettings
+
 #: Jobs waiting or running at most; more is refused (409) rather than queued for hours.
 MAX_PENDING = 4
 #: After a cancel the search stops at its next batch and walks the uncompensated setting
 #: once more; a job process still running this long after the cancel is stopped.
 CANCEL_GRACE_S = 60.0
+#: Finished jobs kept in memory (each holds its walks' paths); older ones are forgotten.
+KEEP_FINISHED = 50
 #: Settings the search itself sets per trial.
 SEARCH_SETS = ("n_cpgs", "periods", "synchronized", "damage")
 
 
-def trial_base(settings: dict[str, Any]):
+def trial_base(settings: dict[str, Any]) -> "TrialSettings":
     """The TrialSettings every trial starts from; ValueError naming the bad field."""
     from server.experiments import TrialSettings
 
@@ -108,6 +113,9 @@ class CompensationRunner:
     def submit(self, request: dict[str, Any]) -> str:
         job_id = uuid.uuid4().hex[:12]
         with self._lock:
+            finished = sorted((j for j in self._jobs.values() if j["finished"] is not None), key=lambda j: j["created"])
+            for old in finished[: max(0, len(finished) - KEEP_FINISHED + 1)]:
+                del self._jobs[old["id"]]
             self._jobs[job_id] = {
                 "id": job_id, "status": CompensationStatus.QUEUED, "progress": 0.0, "trials_done": 0, "trials_total": 0,
                 "best": None, "request": request, "created": time.time(), "finished": None, "error": None,
