@@ -159,7 +159,8 @@ def test_no_damage_unknown_jobs_and_missing_token_are_refused(server):
         assert api.get("/api/compensate/nope").status_code == 404
         assert api.delete("/api/compensate/nope").status_code == 404
         assert api.post("/api/compensate/nope/apply").status_code == 404
-        url = api.post("/api/compensate", json={"damage": {"RF": "lifted"}, "method": "sa", "budget": 2}).json()["url"]
+        url = api.post("/api/compensate", json={"damage": {"RF": "lifted"}, "method": "sa", "budget": 2,
+                                              "settings": SHORT_WALKS}).json()["url"]
         assert httpx.post(f"{server.url}/api/compensate", json={"damage": {"RF": "lifted"}}).status_code == 401
         assert httpx.delete(f"{server.url}{url}").status_code == 401
         assert httpx.post(f"{server.url}{url}/apply").status_code == 401
