@@ -94,7 +94,7 @@ class SimRobot:
     - ``control_dt_s`` (0.05): robot time per controller update (20 Hz, see module doc).
     - ``physics_dt_s`` (None): fixed physics step; None picks the largest step up to the
       original simulator's 0.01 s (§7) that divides ``control_dt_s`` (0.01 s at 20 Hz).
-      Gait speeds agree with 1/240 s within 3 % (docs/simulation.md).
+      Gait speeds agree with 1/240 s within 5 % (docs/simulation.md).
     - ``gui`` (False): open the PyBullet GUI instead of DIRECT.
     - ``friction`` (1.0): Coulomb friction of foot and floor (PyBullet multiplies the two;
       the floor is 1.0, so this is the effective coefficient).
