@@ -48,6 +48,10 @@ MUTATIONS = [
     ("POST", "/api/recordings", {}),
     ("DELETE", "/api/recordings/x", None),
     ("POST", "/api/experiments", {"name": "custom"}),
+    ("DELETE", "/api/experiments/x", None),
+    ("POST", "/api/compensate", {}),
+    ("DELETE", "/api/compensate/x", None),
+    ("POST", "/api/compensate/x/apply", None),
 ]
 
 

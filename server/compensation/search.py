@@ -55,7 +55,7 @@ class SearchResult:
     def to_dict(self) -> dict:
         return {
             "method": self.method,
-            "best": self.best.to_dict(),
+            "best": self.best.to_dict() if self.best else None,
             "best_cost": self.best_cost,
             "evaluations": self.evaluations,
             "ranking": [{**c.to_dict(), "cost": cost} for c, cost in self.ranking],
