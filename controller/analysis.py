@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from .cpg import ChaosCPG
+from .cpg import ChaosCPG, sigmoid
 from .locomotion import LocomotionController
 
 
@@ -38,7 +38,7 @@ def largest_lyapunov_exponent(n_updates: int = 20000, transient: int = 1000, o0:
 
 
 def _dsigmoid(a: float) -> float:
-    s = 1.0 / (1.0 + math.exp(-a))
+    s = sigmoid(a)
     return s * (1.0 - s)
 
 

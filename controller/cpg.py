@@ -12,8 +12,8 @@ from collections import deque
 import numpy as np
 
 MAX_PERIOD = 10
-#: Periods whose orbits the chaos control stabilises (amosii.md §1); the five gaits.
-GAIT_PERIODS = {9: "slow_wave", 8: "fast_wave", 6: "transition", 5: "tetrapod", 4: "tripod"}
+#: The five gaits: name of each period whose orbit the chaos control stabilises (amosii.md §1, §4).
+GAIT_NAMES = {9: "slow_wave", 8: "fast_wave", 6: "transition", 5: "tetrapod", 4: "tripod"}
 #: Tolerance on |o(t) - o(t-k)| for calling the output k-periodic.
 PERIODIC_TOL = 1e-6
 _HISTORY = 2 * MAX_PERIOD + 1
@@ -30,7 +30,8 @@ def validate_period(period: int | None) -> int | None:
     return int(period)
 
 
-def _sigmoid(a: float) -> float:
+def sigmoid(a: float) -> float:
+    """σ(a) = 1/(1 + e^−a)."""
     # Written to never overflow exp() for large |a|.
     if a >= 0.0:
         return 1.0 / (1.0 + math.exp(-a))
@@ -111,8 +112,8 @@ class ChaosCPG:
             I2 = self.w21 * g * d1
             self.mu += self.λ * (d1 * d1 + d2 * d2) / P
             control_step = True
-        s1 = _sigmoid(self.w11 * self.o1 + self.w12 * self.o2 + self.θ1 + I1)
-        s2 = _sigmoid(self.w21 * self.o1 + self.θ2 + I2)
+        s1 = sigmoid(self.w11 * self.o1 + self.w12 * self.o2 + self.θ1 + I1)
+        s2 = sigmoid(self.w21 * self.o1 + self.θ2 + I2)
         if master_o1 is None:
             self.o1 = s1
         else:

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .cpg import GAIT_PERIODS, ChaosCPG, validate_period
+from .cpg import GAIT_NAMES, ChaosCPG, validate_period
 from .delay import TAU, TAU_L, LegDelayLines, leg_delays
 from .layout import CTR_STANCE, LEGS, N_MOTORS, commands_to_joint_angles, premotor_to_commands, standing_commands
 from .pattern import MotorPattern
@@ -215,7 +215,7 @@ class LocomotionController:
                     "period": module.cpg.period,
                     "synchronized": module.synchronized,
                     "effective_period": effective,
-                    "gait": GAIT_PERIODS.get(effective, "chaos" if effective is None else None),
+                    "gait": GAIT_NAMES.get(effective, "chaos" if effective is None else None),
                     "mu": module.cpg.mu,
                     "output": [module.cpg.o1, module.cpg.o2],
                     "sawtooth": list(module.pattern.c),

@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from controller import GAIT_PERIODS, LocomotionController  # noqa: E402
+from controller import GAIT_NAMES, LocomotionController  # noqa: E402
 from controller.analysis import swing_diagram  # noqa: E402
 
 #: Leg rows top to bottom with the paper's names (R1 = RF ... L3 = LH).
@@ -33,9 +33,13 @@ def gait_figure(path: Path, window_updates: int = 360) -> Path:
             ax.broken_barh(runs, (row - 0.4, 0.8), color="#1f4e9c")
         ax.set_yticks(range(6), [name for name, _ in PAPER_LEG_ROWS])
         ax.set_ylim(5.6, -0.6)
-        ax.set_title(f"P = {period}: {GAIT_PERIODS[period].replace('_', ' ')}  (cycle {period * (2 * period + 1)} updates)", fontsize=10, loc="left")
+        ax.set_title(f"P = {period}: {GAIT_NAMES[period].replace('_', ' ')}  (cycle {period * (2 * period + 1)} updates)", fontsize=10, loc="left")
     axes[-1].set_xlabel("controller updates (filled = stance, white = swing)")
-    fig.suptitle("Gaits from the CPG period alone (cf. paper Fig. 4)")
+    return _save(fig, "Gaits from the CPG period alone (cf. paper Fig. 4)", path)
+
+
+def _save(fig, title: str, path: Path) -> Path:
+    fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -73,11 +77,7 @@ def cpg_figure(path: Path, window_updates: int = 60) -> Path:
         ax.set_title(title, fontsize=10, loc="left")
         ax.legend(loc="upper right", fontsize=8, ncol=2)
     axes[-1].set_xlabel("controller updates")
-    fig.suptitle("Master and client CPG outputs (cf. paper Fig. 7)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, "Master and client CPG outputs (cf. paper Fig. 7)", path)
 
 
 FIGURES = {"gaits": ("fig4_gaits.png", gait_figure), "cpg": ("fig7_cpg_sync.png", cpg_figure)}

@@ -13,6 +13,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from controller import GAIT_NAMES
 from controller.layout import LEGS, MOTOR_NAMES
 from server.backends.base import LegDamage
 
@@ -47,14 +48,7 @@ class Gait(str, enum.Enum):
 
 #: CPG period of each gait (amosii.md §4: P = 4 tripod, 5 tetrapod, 6 transition, 8 fast
 #: wave, 9 slow wave); chaos = no control.
-GAIT_PERIODS: dict[Gait, int | None] = {
-    Gait.SLOW_WAVE: 9,
-    Gait.FAST_WAVE: 8,
-    Gait.TRANSITION: 6,
-    Gait.TETRAPOD: 5,
-    Gait.TRIPOD: 4,
-    Gait.CHAOS: None,
-}
+GAIT_PERIODS: dict[Gait, int | None] = {Gait(name): p for p, name in GAIT_NAMES.items()} | {Gait.CHAOS: None}
 
 DamageMode = LegDamage
 

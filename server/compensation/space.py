@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controller import GAIT_PERIODS
+from controller import GAIT_NAMES
 
 #: Gait periods a CPG may take (amosii.md §1: the orbits chaos control stabilises).
-PERIODS: tuple[int, ...] = tuple(sorted(GAIT_PERIODS))
+PERIODS: tuple[int, ...] = tuple(sorted(GAIT_NAMES))
 #: A client gene: 0 = synchronized, k = own period PERIODS[k − 1].
 SYNC = 0
 
