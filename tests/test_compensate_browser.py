@@ -98,3 +98,20 @@ def test_compensate_button_is_disabled_again_when_the_leg_is_repaired(browser, s
     expect(page.locator("#comp-hint")).to_contain_text("no leg is damaged")
     problems.assert_none()
     page.close()
+
+
+def test_compensate_button_searches_the_live_grouping(browser, server):
+    page, problems = open_dashboard(browser, server)
+    httpx.put(f"{server.url}/api/network", json={"cpgs": 6}, timeout=5).raise_for_status()
+    httpx.put(f"{server.url}/api/legs/RH/damage", json={"mode": "ctr_locked"}, timeout=5).raise_for_status()
+    start = page.get_by_role("button", name="Compensate damage")
+    expect(start).to_be_enabled()
+    page.evaluate(f"window.dashboard.compensate.search = {json.dumps({**SHORT_SEARCH, 'budget': 200})}")
+    start.click()
+    expect(page.locator("#comp-status")).to_contain_text(re.compile("queued|running"))
+    job = httpx.get(f"{server.url}/api/compensate", timeout=5).json()[0]
+    assert job["request"]["cpgs"] == 6 and job["request"]["damage"] == {"RH": "ctr_locked"}
+    httpx.delete(f"{server.url}/api/compensate/{job['id']}", timeout=5).raise_for_status()
+    httpx.delete(f"{server.url}/api/legs/RH/damage", timeout=5).raise_for_status()
+    problems.assert_none()
+    page.close()

@@ -52,7 +52,7 @@ export class CompensatePanel {
   }
 
   async run() {
-    const cpgs = this.app.state && this.app.state.network === 6 ? 6 : 3;
+    const cpgs = this.app.frame && this.app.frame.network === 6 ? 6 : 3;
     const created = await this.app.send("POST", "/api/compensate", { cpgs, ...this.search });
     if (!created) return;
     this.job = { id: created.id, status: "queued", progress: 0, trials_done: 0, trials_total: 0, best: null, result: null };
