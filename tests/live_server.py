@@ -16,6 +16,16 @@ import httpx
 REPO = Path(__file__).resolve().parent.parent
 
 
+def wait_for(fetch, predicate, timeout_s: float = 5.0, every_s: float = 0.05):
+    """Poll ``fetch()`` until ``predicate(value)`` or the timeout; returns the last value."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        value = fetch()
+        if predicate(value) or time.monotonic() > deadline:
+            return value
+        time.sleep(every_s)
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))

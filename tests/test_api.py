@@ -11,6 +11,7 @@ from fastapi.testclient import TestClient
 from server.app import create_app
 from server.schemas import Frame, State
 from server.settings import Settings
+from live_server import wait_for
 
 
 @pytest.fixture(scope="module")
@@ -18,16 +19,6 @@ def client(tmp_path_factory):
     settings = Settings(data_dir=tmp_path_factory.mktemp("data"), viser_port=None, speed=4.0)
     with TestClient(create_app(settings)) as c:
         yield c
-
-
-def wait_for(fetch, predicate, timeout_s=5.0):
-    """Poll ``fetch()`` until ``predicate(value)``; returns the last value."""
-    deadline = time.monotonic() + timeout_s
-    while True:
-        value = fetch()
-        if predicate(value) or time.monotonic() > deadline:
-            return value
-        time.sleep(0.02)
 
 
 def state(client) -> dict:

@@ -4,24 +4,14 @@ through the command queue, and is cancelled with its processes stopped."""
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import httpx
 import pytest
-from live_server import LiveServer
+from live_server import LiveServer, wait_for
 
 #: Short walks so a job takes seconds: the API is under test here, not the search.
 SHORT_WALKS = {"distance_m": 0.2, "settle_s": 0.5, "warmup_updates": 300}
-
-
-def wait_for(fetch, predicate, timeout_s):
-    deadline = time.monotonic() + timeout_s
-    while True:
-        value = fetch()
-        if predicate(value) or time.monotonic() > deadline:
-            return value
-        time.sleep(0.1)
 
 
 def job_processes(server_pid: int) -> list[int]:

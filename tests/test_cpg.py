@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from controller import ChaosCPG, LocomotionController
+from controller import ChaosCPG
 from controller.analysis import largest_lyapunov_exponent
 from controller.postprocessing import PostProcessing
 
@@ -44,9 +44,11 @@ def test_periods_without_a_stable_orbit_do_not_claim_convergence(period):
 
 def test_uncontrolled_cpg_is_chaotic():
     cpg = ChaosCPG(None)
-    o = run(cpg, 3000)
+    tail = run(cpg, 3000)[-500:]
     assert cpg.mu == 0.0 and not cpg.converged
     assert cpg.minimal_period() is None
+    for k in range(1, 11):  # no period up to the largest a gait may have
+        assert np.max(np.abs(tail[k:] - tail[:-k])) > 0.1
     exponent = largest_lyapunov_exponent()
     assert 0.2 < exponent < 0.45  # amosii.md §1: about +0.3 per update
 

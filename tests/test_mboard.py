@@ -17,7 +17,6 @@ import sys
 import threading
 import time
 import tty
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -8,21 +8,12 @@ import io
 import time
 
 import httpx
-from live_server import LiveServer
+from live_server import LiveServer, wait_for
 
 from controller.layout import MOTOR_NAMES
 
 TINY_CUSTOM = {"name": "custom", "trials": 2, "seed": 3,
                "settings": {"periods": [4, 4, 4], "distance_m": 0.02, "max_time_s": 3.0}}
-
-
-def wait_for(fetch, predicate, timeout_s):
-    deadline = time.monotonic() + timeout_s
-    while True:
-        value = fetch()
-        if predicate(value) or time.monotonic() > deadline:
-            return value
-        time.sleep(0.1)
 
 
 def test_experiment_runs_headless_and_survives_a_restart(tmp_path):
