@@ -148,3 +148,19 @@ def test_compensate_reports_before_and_after_walks():
     assert data["after"]["setting"] == data["best"]
     assert data["trials"] >= 5 and data["wall_time_s"] > 0
     assert len(data["after"]["path"]) > 2
+
+
+def test_compensate_never_recommends_worse_than_no_change(monkeypatch):
+    """When every setting the search measured on full walks is worse than the damaged robot's
+    own gait (short screening walks can mislead), the recommendation is to change nothing."""
+    import server.compensation as comp
+
+    def search_that_finds_only_bad_settings(space, objective, budget, seed, **kw):
+        bad = Candidate.from_setting((4, 9, 9, 9, 9, 9), (False,) * 6)
+        return comp.SearchResult("tpe", bad, objective([bad])[0] + 100.0, objective.trials, [(bad, 100.0)])
+
+    monkeypatch.setattr(comp, "tpe", search_that_finds_only_bad_settings)
+    result = compensate({"RF": "ctr_locked"}, n_cpgs=6, method="tpe", seed=1, base=TrialSettings(**SHORT), workers=1)
+    assert result.best == CompensationSpace(6).uncompensated(4)
+    assert result.to_dict()["after"]["setting"]["label"] == "4/s/s/s/s/s"
+    assert [c for c, _ in result.search.ranking][0] == result.best

@@ -106,7 +106,11 @@ def compensate(
         except Cancelled as stop:
             result, cancelled = stop.result, True
         before_candidate = space.uncompensated(base_period)
-        objective([before_candidate])
+        before_cost = objective([before_candidate])[0]
+        if before_cost < result.best_cost:
+            # Short screening walks can mislead: never recommend worse than no change.
+            result.best, result.best_cost = before_candidate, before_cost
+            result.ranking = sorted({**dict(result.ranking), before_candidate: before_cost}.items(), key=lambda kv: (kv[1], kv[0]))[:10]
         before = objective.results[(before_candidate, None)][0]
         after = objective.results[(result.best, None)][0] if result.best else None
     return CompensationResult(
