@@ -55,9 +55,9 @@ def test_exhaustive_search_finds_the_known_best_of_the_3_cpg_space():
     result = successive_halving(list(CompensationSpace(3)), objective)
     assert result.best.genes == target
     assert result.best_cost == pytest.approx(0.0)
-    # Every candidate screened once on 6 s walks, a third on 15 s walks, a ninth on full walks.
-    assert [f for _, f in objective.calls] == [6.0] * 90 + [15.0] * 30 + [None] * 10
-    assert objective.trials == 180 + 60 + 20
+    # Every candidate screened once on 6 s walks, a quarter on 15 s walks, a sixteenth on full walks.
+    assert [f for _, f in objective.calls] == [6.0] * 90 + [15.0] * 23 + [None] * 6
+    assert objective.trials == 180 + 45 + 12
     assert [c.genes for c, _ in result.ranking][0] == target
 
 

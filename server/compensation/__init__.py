@@ -4,7 +4,7 @@ that walk the damaged robot straight again, measured in headless simulated trial
 The paper tunes the periods by hand and names automatic tuning as future work; its
 follow-up (Ren et al., Information Sciences 2015) learned them by simulated annealing.
 Here: for 3 CPGs the whole space (180 settings) by successive halving (6 s walks, the best
-third 15 s walks, the best ninth full 2 m walks); for 6 CPGs (38 880 settings) optuna's TPE
+quarter 15 s walks, the best sixteenth full 2 m walks); for 6 CPGs (38 880 settings) optuna's TPE
 on 10 s walks, with simulated annealing on full walks as the baseline.
 """
 

@@ -4,7 +4,7 @@ Every search asks an :class:`Objective` for the costs of batches of candidates (
 runs in parallel) at a fidelity (None = the full walk, or a screening walk of so many
 seconds), and stops early when its ``cancel`` event is set. Lower cost is better.
 
-- :func:`successive_halving`: every candidate on short walks, the best third on longer ones,
+- :func:`successive_halving`: every candidate on short walks, the best quarter on longer ones,
   the best on full walks. Over the whole space it is the exhaustive search for 3 CPGs.
 - :func:`simulated_annealing`: the follow-up paper's optimizer (Ren et al. 2015), the baseline,
   on full walks.
@@ -104,7 +104,7 @@ def successive_halving(
     candidates: Sequence[Candidate],
     objective: Objective,
     rungs: Sequence[Fidelity] = (6.0, 15.0, None),
-    eta: int = 3,
+    eta: int = 4,
     batch: int = 2,
     progress: Progress = _noop,
     cancel: threading.Event | None = None,
