@@ -22,18 +22,35 @@ def session(tmp_path):
 
 
 def walk(session: RobotSession, distance_m: float, timeout_s: float = 60.0) -> dict:
-    session.submit(session.cmd_start()).result(10)
-    deadline = time.monotonic() + timeout_s
-    while (session.latest.odometry or {}).get("distance_m", 0.0) < distance_m and time.monotonic() < deadline:
-        time.sleep(0.01)
-    session.submit(session.cmd_pause()).result(10)
-    return session.latest.odometry
+    """Walk until ``distance_m`` along the line; the odometry of the first update that got there.
+
+    The unpaced loop runs on while this thread polls and pauses it, so the robot overshoots:
+    every update's odometry is taken from a tap instead of reading it after the pause.
+    """
+    reached: list[dict] = []
+
+    def tap(snapshot):
+        odometry = snapshot.odometry or {}
+        if snapshot.running and not reached and odometry.get("distance_m", 0.0) >= distance_m:
+            reached.append(dict(odometry))
+
+    session.add_tap(tap)
+    try:
+        session.submit(session.cmd_start()).result(10)
+        deadline = time.monotonic() + timeout_s
+        while not reached and time.monotonic() < deadline:
+            time.sleep(0.01)
+        session.submit(session.cmd_pause()).result(10)
+    finally:
+        session.remove_tap(tap)
+    assert reached, f"did not walk {distance_m} m in {timeout_s} s"
+    return reached[0]
 
 
 def test_a_healthy_tripod_walks_its_first_metre_straight_after_start_up_and_reset(session):
     # Without the warm-up the left legs stand still for τL = 90 updates and the P = 4 orbit
     # is still converging: the robot turned 17-20 deg and drifted 0.46 m left in this metre
-    # (straight after it: |heading| 1-5 deg, 0.03 m, with the seed-0 perturbation).
+    # (with it, at 1 m: heading -6.4 / -4.5 deg, lateral -0.05 / +0.03 m, seed 0).
     session.submit(session.cmd_set_gait(Gait.TRIPOD)).result(10)
     for _ in range(2):  # from start-up (the gait change keeps its warm phase), then after a reset
         odometry = walk(session, 1.0)
