@@ -400,7 +400,7 @@ class JobStatus(str, enum.Enum):
     INTERRUPTED = "interrupted"
     """The server stopped while the job ran."""
     CANCELLED = "cancelled"
-    """Cancelled by a user (``DELETE /api/experiments/{id}``); its processes were stopped."""
+    """Cancelled by a user (``DELETE /api/experiments/{id}`` or ``/api/compensate/{id}``); its processes were stopped."""
 
 
 class ExperimentInfo(BaseModel):
@@ -450,15 +450,6 @@ class CompensationMethod(str, enum.Enum):
     TPE = "tpe"
 
 
-class CompensationStatus(str, enum.Enum):
-    QUEUED = "queued"
-    RUNNING = "running"
-    DONE = "done"
-    FAILED = "failed"
-    CANCELLED = "cancelled"
-    """Stopped on request; ``result`` holds the best found until then when the search got that far."""
-
-
 LegName = Literal[LEGS]
 
 
@@ -495,7 +486,8 @@ class CompensationInfo(BaseModel):
     """``GET /api/compensate/{id}``."""
 
     id: str
-    status: CompensationStatus
+    status: JobStatus
+    """Cancelled: stopped on request; ``result`` holds the best found until then when the search got that far."""
     progress: float = Field(ge=0, le=1)
     trials_done: int
     trials_total: int

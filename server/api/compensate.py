@@ -25,12 +25,7 @@ from fastapi import APIRouter, Depends, FastAPI, HTTPException, Request
 
 from server.api.deps import COMMAND_TIMEOUT_S, MUTATION_RESPONSES, get_session, require_token, run_command
 from server.jobs import JobProcess, JobQueue
-from server.schemas import (
-    CompensateCreate,
-    CompensationCreated,
-    CompensationInfo,
-    CompensationStatus,
-)
+from server.schemas import CompensateCreate, CompensationCreated, CompensationInfo, JobStatus
 from server.session import CommandError, RobotSession
 
 if TYPE_CHECKING:
@@ -108,7 +103,7 @@ class CompensationRunner:
 
     def pending(self) -> int:
         with self._lock:
-            return sum(j["status"] in (CompensationStatus.QUEUED, CompensationStatus.RUNNING) for j in self._jobs.values())
+            return sum(j["status"] in (JobStatus.QUEUED, JobStatus.RUNNING) for j in self._jobs.values())
 
     def submit(self, request: dict[str, Any]) -> str:
         job_id = uuid.uuid4().hex[:12]
@@ -117,7 +112,7 @@ class CompensationRunner:
             for old in finished[: max(0, len(finished) - KEEP_FINISHED + 1)]:
                 del self._jobs[old["id"]]
             self._jobs[job_id] = {
-                "id": job_id, "status": CompensationStatus.QUEUED, "progress": 0.0, "trials_done": 0, "trials_total": 0,
+                "id": job_id, "status": JobStatus.QUEUED, "progress": 0.0, "trials_done": 0, "trials_total": 0,
                 "best": None, "request": request, "created": time.time(), "finished": None, "error": None,
                 "result": None, "applied": None, "cancel": self._context.Event(), "cancelled_at": None,
             }
@@ -128,9 +123,9 @@ class CompensationRunner:
         """A queued job is cancelled at once; a running one at its search's next batch."""
         with self._lock:
             job = self._jobs[job_id]
-            if job["status"] == CompensationStatus.QUEUED:
-                job.update(status=CompensationStatus.CANCELLED, finished=time.time())
-            elif job["status"] == CompensationStatus.RUNNING and job["cancelled_at"] is None:
+            if job["status"] == JobStatus.QUEUED:
+                job.update(status=JobStatus.CANCELLED, finished=time.time())
+            elif job["status"] == JobStatus.RUNNING and job["cancelled_at"] is None:
                 job["cancelled_at"] = time.monotonic()
                 job["cancel"].set()
 
@@ -142,7 +137,7 @@ class CompensationRunner:
             self._jobs[job_id].update(values)
 
     def _job_failed(self, job_id: str, error: Exception) -> None:
-        self._update(job_id, status=CompensationStatus.FAILED, error=str(error), finished=time.time())
+        self._update(job_id, status=JobStatus.FAILED, error=str(error), finished=time.time())
 
     def _progress(self, job_id: str, report: dict[str, Any]) -> None:
         best = {**report["best"], "cost": report["cost"]} if report["best"] else None
@@ -158,26 +153,26 @@ class CompensationRunner:
     def _run_job(self, job_id: str) -> None:
         with self._lock:
             job = self._jobs[job_id]
-            if job["status"] != CompensationStatus.QUEUED:  # cancelled while it waited
+            if job["status"] != JobStatus.QUEUED:  # cancelled while it waited
                 return
-            job["status"] = CompensationStatus.RUNNING
+            job["status"] = JobStatus.RUNNING
         process = JobProcess(_compensation_work, (job["request"], self.workers, job["cancel"]),
                              name=f"compensation-{job_id}", context=self._context)
         outcome = process.run(lambda report: self._progress(job_id, report), lambda: self._should_stop(job_id))
         now = time.time()
         if outcome is None:
             stopped = self._jobs[job_id]["cancelled_at"] is not None
-            self._update(job_id, status=CompensationStatus.CANCELLED if stopped else CompensationStatus.FAILED,
+            self._update(job_id, status=JobStatus.CANCELLED if stopped else JobStatus.FAILED,
                          finished=now, error=None if stopped else f"the job process ended with exit code {process.exitcode}")
         elif outcome[0] == "failed":
-            self._update(job_id, status=CompensationStatus.FAILED, error=outcome[1], finished=now)
+            self._update(job_id, status=JobStatus.FAILED, error=outcome[1], finished=now)
         else:
             result = outcome[1]
             best = {**result["best"], "cost": result["best_cost"]} if result["best"] else None
-            status = CompensationStatus.CANCELLED if result["cancelled"] else CompensationStatus.DONE
-            self._update(job_id, status=status, progress=1.0 if status == CompensationStatus.DONE else job["progress"],
+            status = JobStatus.CANCELLED if result["cancelled"] else JobStatus.DONE
+            self._update(job_id, status=status, progress=1.0 if status == JobStatus.DONE else job["progress"],
                          trials_done=result["trials"], best=best, result=result, finished=now)
-            if job["request"]["apply"] and status == CompensationStatus.DONE and best:
+            if job["request"]["apply"] and status == JobStatus.DONE and best:
                 self._apply_when_done(job_id, best)
 
     def record_applied(self, job_id: str, detail: str) -> None:
