@@ -6,14 +6,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from controller import GAIT_NAMES, LocomotionController  # noqa: E402
-from controller.analysis import swing_diagram  # noqa: E402
+from controller import GAIT_NAMES, LocomotionController
+from controller.analysis import swing_diagram
+from server.plotting import plt, save_figure
 
 #: Leg rows top to bottom with the paper's names (R1 = RF ... L3 = LH).
 PAPER_LEG_ROWS = (("R1", 0), ("R2", 1), ("R3", 2), ("L1", 3), ("L2", 4), ("L3", 5))
@@ -40,10 +37,7 @@ def gait_figure(path: Path, window_updates: int = 360) -> Path:
 
 def _save(fig, title: str, path: Path) -> Path:
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:

@@ -5,11 +5,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+from server.plotting import plt, save_figure
 
 
 def trajectory_figure(result, path: Path) -> Path:
@@ -32,10 +30,7 @@ def trajectory_figure(result, path: Path) -> Path:
     damage = ", ".join(f"{leg} {mode}" for leg, mode in data["damage"].items())
     ax.set_title(f"Compensation of {damage} ({data['n_cpgs']} CPGs, {data['method']}, {data['trials']} trials)", fontsize=10)
     ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def write_report(result, out: Path) -> list[Path]:

@@ -7,10 +7,7 @@ import csv
 import json
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+from server.plotting import plt, save_figure
 
 CSV_FIELDS = (
     "condition", "trial", "seed", "outcome", "arrived", "lateral_deviation_m", "distance_m",
@@ -65,9 +62,7 @@ def plot_trajectories(result, path: Path) -> None:
     ax.set_title(f"{result.name}: trajectories (x = did not arrive)")
     ax.set_aspect("equal", adjustable="datalim")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)
 
 
 def plot_deviation_bars(result, path: Path) -> None:
@@ -87,9 +82,7 @@ def plot_deviation_bars(result, path: Path) -> None:
     ax.set_xticks(range(len(labels)), labels)
     ax.set_ylabel("lateral deviation (cm)")
     ax.set_title(f"{result.name}: deviation after the target distance")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)
 
 
 def plot_speeds(result, path: Path) -> None:
@@ -102,9 +95,7 @@ def plot_speeds(result, path: Path) -> None:
     ax.set_xticks(range(len(labels)), labels)
     ax.set_ylabel("speed (cm/s)")
     ax.set_title(f"{result.name}: walking speed per gait")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)
 
 
 def write_outputs(result, out_dir: Path) -> None:
