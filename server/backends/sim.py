@@ -39,10 +39,6 @@ from server.backends.base import LegDamage, Observation
 
 URDF_PATH = Path(__file__).resolve().parents[2] / "urdf" / "amosii.urdf"
 GRAVITY_M_S2 = 9.81
-#: Servo limits (amosii.md §7).
-SERVO_SPEED_RAD_S = 6.16
-LEG_TORQUE_NM = 19.6
-BACKBONE_TORQUE_NM = 3 * LEG_TORQUE_NM
 #: Pose a ``lifted`` leg is held in: TC centred, femur fully raised, tibia about
 #: horizontal, so the foot is about 0.1 m above the ground in every gait.
 LIFTED_POSE_RAD = (0.0, math.radians(-75.0), math.radians(80.0))
@@ -229,6 +225,8 @@ class SimRobot:
             by_name[info[1].decode()] = j
             links[info[12].decode()] = j  # a link's index is the index of its parent joint
         self._joint_ids = [by_name[n] for n in MOTOR_NAMES]
+        # Servo limits (amosii.md §7) from the URDF: torque here, speed applied by PyBullet.
+        self._torque_nm = np.array([pybullet.getJointInfo(self._robot, j, physicsClientId=c)[10] for j in self._joint_ids])
         self._foot_links = [links[f"foot_{leg}"] for leg in LEGS]
         self._foot_slot = {link: i for i, link in enumerate(self._foot_links)}
         total_mass = sum(
@@ -271,18 +269,20 @@ class SimRobot:
                 powered[[tc, ctr, fti]] = False
         self._targets = targets
         c = self._client
-        gain = self.servo_gain_per_s * self.physics_dt_s  # PyBullet's gain is per physics step
-        for k, j in enumerate(self._joint_ids):
-            if powered[k]:
-                pybullet.setJointMotorControl2(
-                    self._robot, j, pybullet.POSITION_CONTROL, targetPosition=float(targets[k]),
-                    positionGain=gain, velocityGain=1.0, maxVelocity=SERVO_SPEED_RAD_S,
-                    force=BACKBONE_TORQUE_NM if k == N_MOTORS - 1 else LEG_TORQUE_NM, physicsClientId=c,
-                )
-            else:
-                pybullet.setJointMotorControl2(
-                    self._robot, j, pybullet.VELOCITY_CONTROL, targetVelocity=0.0, force=0.0, physicsClientId=c
-                )
+        on = np.flatnonzero(powered)
+        off = np.flatnonzero(~powered)
+        # PyBullet's gain is per physics step; the speed cap is the URDF joints' velocity limit.
+        gain = self.servo_gain_per_s * self.physics_dt_s
+        pybullet.setJointMotorControlArray(
+            self._robot, [self._joint_ids[k] for k in on], pybullet.POSITION_CONTROL,
+            targetPositions=targets[on].tolist(), positionGains=[gain] * on.size, velocityGains=[1.0] * on.size,
+            forces=self._torque_nm[on].tolist(), physicsClientId=c,
+        )
+        if off.size:
+            pybullet.setJointMotorControlArray(
+                self._robot, [self._joint_ids[k] for k in off], pybullet.VELOCITY_CONTROL,
+                targetVelocities=[0.0] * off.size, forces=[0.0] * off.size, physicsClientId=c,
+            )
         for _ in range(self.substeps):
             pybullet.stepSimulation(physicsClientId=c)
 
