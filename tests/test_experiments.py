@@ -26,6 +26,9 @@ SHORT = {"distance_m": 0.3, "max_time_s": 8.0, "settle_s": 1.0}
         ({"distance_m": -1}, "distance_m"),
         ({"drive": "up"}, "drive"),
         ({"sim": {"gravity": 1}}, "sim"),
+        ({"sim": {"solver_iterations": 2.5}}, "solver_iterations"),
+        ({"sim": {"friction": -1}}, "friction"),
+        ({"sim": {"joint_solver_iterations": "4"}}, "joint_solver_iterations"),
         ({"colour": "red"}, "unknown"),
     ],
 )
@@ -91,6 +94,20 @@ def test_cli_runs_an_experiment(tmp_path, capsys):
     assert (tmp_path / "custom_trials.csv").exists() and (tmp_path / "custom_table.md").exists()
     assert "| custom | 1/1 |" in capsys.readouterr().out
     assert cli_main(["experiment", "custom", "--out", str(tmp_path), "--settings", "{\"periods\": 3}"]) == 2
+
+
+def test_cli_sim_options_apply_to_every_trial(tmp_path, capsys):
+    def deviation(*extra: str) -> float:
+        out = tmp_path / str(len(extra))
+        code = cli_main(["experiment", "custom", "--trials", "1", "--workers", "1", "--out", str(out),
+                         "--settings", json.dumps({"periods": [4, 4, 4], **SHORT}), *extra])
+        assert code == 0
+        [row] = json.loads((out / "custom_result.json").read_text())["trials"]
+        return row["lateral_deviation_m"]
+
+    assert deviation("--sim", json.dumps({"solver_iterations": 10, "joint_solver_iterations": 4})) != deviation()
+    assert cli_main(["experiment", "fig10", "--out", str(tmp_path), "--sim", "{\"solver_iterations\": 0}"]) == 2
+    assert "solver_iterations" in capsys.readouterr().err
 
 
 def test_reduced_fig10_orders_the_curvature():

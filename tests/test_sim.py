@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pybullet
 import pytest
 
 from controller import LocomotionController
@@ -75,6 +76,26 @@ def test_bad_commands_are_clipped_never_nan(robot):
         robot.set_damage("XX", LegDamage.LIFTED)
     with pytest.raises(ValueError):
         robot.set_damage("RF", "broken")
+
+
+def test_solver_settings_reach_pybullet_and_survive_a_reset():
+    with SimRobot(solver_iterations=12, joint_solver_iterations=3) as r:
+        r.reset(1)
+        params = pybullet.getPhysicsEngineParameters(physicsClientId=r.physics_client)
+        assert params["numSolverIterations"] == 12 and params["numNonContactInnerIterations"] == 3
+    for bad in ({"solver_iterations": 0}, {"joint_solver_iterations": 2.5}, {"solver_iterations": True}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            SimRobot(**bad)
+
+
+def test_solver_iterations_change_the_walk():
+    """The settings are physics, not bookkeeping: the same seeded walk ends elsewhere."""
+    ends = []
+    for iterations in (50, 10):
+        with SimRobot(solver_iterations=iterations) as r:
+            ctrl = _tripod()
+            ends.append(_walk(r, ctrl, 3.0)[-1].pose)
+    assert np.abs(ends[0][:2] - ends[1][:2]).max() > 1e-4
 
 
 def test_physics_step_divides_the_control_period():

@@ -98,6 +98,12 @@ class SimRobot:
       constant; calibrated, docs/simulation.md).
     - ``foot_stiffness_n_m`` (1000), ``foot_damping_n_s_m`` (40): the compliant foot
       contact that stands in for the foot spring (docs/simulation.md).
+    - ``solver_iterations`` (10), ``joint_solver_iterations`` (4): iterations of PyBullet's
+      constraint solver per physics step, and inner iterations over the joint (servo and
+      limit) rows in each of them (``numNonContactInnerIterations``). Six stiff servoed legs
+      on anchored feet converge slowly in the servo rows: PyBullet's default (50 × 1) leaves
+      a residual ~10× larger than 10 × 4 and costs more; headings and damage results change
+      with it (docs/simulation.md, "Solver convergence").
     - ``perturbation`` (None): a :class:`PerturbationSpec` to draw one per seed, or None.
     """
 
@@ -116,6 +122,8 @@ class SimRobot:
         servo_gain_per_s: float = 10.0,
         foot_stiffness_n_m: float = 1000.0,
         foot_damping_n_s_m: float = 40.0,
+        solver_iterations: int = 50,
+        joint_solver_iterations: int = 1,
         perturbation: PerturbationSpec | None = None,
         urdf_path: Path = URDF_PATH,
     ) -> None:
@@ -128,6 +136,9 @@ class SimRobot:
             raise ValueError("control_dt_s must be a positive whole multiple of physics_dt_s")
         if not friction > 0:
             raise ValueError("friction must be positive")
+        for name, value in (("solver_iterations", solver_iterations), ("joint_solver_iterations", joint_solver_iterations)):
+            if not (isinstance(value, int) and not isinstance(value, bool) and value >= 1):
+                raise ValueError(f"{name} must be a whole number >= 1")
         self.control_dt_s = float(control_dt_s)
         self.physics_dt_s = float(physics_dt_s)
         self.substeps = int(round(substeps))
@@ -135,6 +146,8 @@ class SimRobot:
         self.servo_gain_per_s = float(servo_gain_per_s)
         self.foot_stiffness_n_m = float(foot_stiffness_n_m)
         self.foot_damping_n_s_m = float(foot_damping_n_s_m)
+        self.solver_iterations = solver_iterations
+        self.joint_solver_iterations = joint_solver_iterations
         self.perturbation_spec = perturbation
         self.perturbation = Perturbation()
         self.urdf_path = Path(urdf_path)
@@ -153,7 +166,9 @@ class SimRobot:
         pybullet.resetSimulation(physicsClientId=c)
         pybullet.setGravity(0, 0, -GRAVITY_M_S2, physicsClientId=c)
         pybullet.setPhysicsEngineParameter(
-            fixedTimeStep=self.physics_dt_s, deterministicOverlappingPairs=1, physicsClientId=c
+            fixedTimeStep=self.physics_dt_s, numSolverIterations=self.solver_iterations,
+            numNonContactInnerIterations=self.joint_solver_iterations,
+            deterministicOverlappingPairs=1, physicsClientId=c,
         )
         plane_shape = pybullet.createCollisionShape(pybullet.GEOM_PLANE, physicsClientId=c)
         self._plane = pybullet.createMultiBody(0, plane_shape, physicsClientId=c)

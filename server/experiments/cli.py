@@ -24,6 +24,9 @@ def register(subparsers) -> None:
     parser.add_argument("--distance", type=float, default=None, help="target distance, m (default 2.0)")
     parser.add_argument("--max-time", type=float, default=None, help="time limit per trial, s (default 300)")
     parser.add_argument("--settings", type=str, default=None, help="JSON settings for the custom experiment")
+    parser.add_argument("--sim", type=str, default=None,
+                        help='JSON simulator options for every condition, e.g. \'{"solver_iterations": 200, '
+                             '"joint_solver_iterations": 4}\' (docs/simulation.md)')
     parser.set_defaults(func=main)
 
 
@@ -34,6 +37,11 @@ def main(args: argparse.Namespace) -> int:
     if args.max_time is not None:
         overrides["max_time_s"] = args.max_time
     try:
+        if args.sim is not None:
+            sim = json.loads(args.sim)
+            if not isinstance(sim, dict):
+                raise ValueError("sim: must be a JSON object")
+            overrides["sim"] = tuple(sorted(sim.items()))
         settings = json.loads(args.settings) if args.settings else None
         result = run_experiment(
             args.name, trials=args.trials, seed=args.seed, settings=settings, out_dir=args.out,

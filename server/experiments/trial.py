@@ -21,7 +21,9 @@ from server.trajectory import Odometry
 from server.warmup import WARMUP_UPDATES, warm_up
 
 #: SimRobot keyword arguments a trial may override.
-SIM_OPTIONS = ("control_dt_s", "physics_dt_s", "friction", "servo_gain_per_s", "foot_stiffness_n_m", "foot_damping_n_s_m")
+SIM_OPTIONS = ("control_dt_s", "physics_dt_s", "friction", "servo_gain_per_s", "foot_stiffness_n_m", "foot_damping_n_s_m",
+               "solver_iterations", "joint_solver_iterations")
+INTEGER_SIM_OPTIONS = ("solver_iterations", "joint_solver_iterations")
 
 
 @dataclass(frozen=True)
@@ -66,8 +68,12 @@ class TrialSettings:
         _check(isinstance(self.warmup_updates, int) and self.warmup_updates >= 0, "warmup_updates", "must be >= 0")
         _check(isinstance(self.settle_s, (int, float)) and self.settle_s >= 0, "settle_s", "must be >= 0")
         _check(self.tau_l is None or (isinstance(self.tau_l, int) and self.tau_l >= 0), "tau_l", "must be null or an integer >= 0")
-        for key, _ in self.sim:
+        for key, value in self.sim:
             _check(key in SIM_OPTIONS, "sim", f"unknown option {key!r} (options: {', '.join(SIM_OPTIONS)})")
+            whole = key in INTEGER_SIM_OPTIONS
+            _check(isinstance(value, int if whole else (int, float)) and not isinstance(value, bool)
+                   and math.isfinite(value) and value > 0,
+                   "sim", f"{key} must be a positive {'whole ' if whole else ''}number")
 
     @classmethod
     def from_dict(cls, data: dict) -> "TrialSettings":
