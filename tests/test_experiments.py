@@ -59,6 +59,16 @@ def test_experiment_names_and_errors():
         conditions_for("fig12", overrides={"distance_m": 0})
 
 
+def test_overrides_are_json_like_and_keep_each_condition():
+    solver = {"solver_iterations": 200, "joint_solver_iterations": 4}
+    plain, overridden = conditions_for("fig13"), conditions_for("fig13", overrides={"sim": solver, "distance_m": 1.0})
+    for label, s in overridden.items():
+        assert dict(s.sim) == solver and s.distance_m == 1.0
+        assert (s.periods, s.synchronized, s.damage) == (plain[label].periods, plain[label].synchronized, plain[label].damage)
+    with pytest.raises(ValueError, match="sim"):
+        conditions_for("fig13", overrides={"sim": [1, 2]})
+
+
 def test_custom_run_writes_every_output(tmp_path):
     progress = []
     result = run_experiment(

@@ -34,6 +34,8 @@ def test_experiment_runs_headless_and_survives_a_restart(tmp_path):
         assert s["running"] and s["loop"]["errors"] == 0
         bad = api.post("/api/experiments", json={"name": "custom", "settings": {"periods": [4, 42, 4]}})
         assert bad.status_code == 422 and "periods" in bad.json()["detail"][0]["msg"]
+        bad = api.post("/api/experiments", json={"name": "fig13", "settings": {"sim": {"solver_iterations": 0}}})
+        assert bad.status_code == 422 and "solver_iterations" in bad.json()["detail"][0]["msg"]
     with LiveServer(tmp_path) as server:
         again = httpx.get(f"{server.url}/api/experiments/{job_id}").json()
         assert again == job

@@ -38,10 +38,7 @@ def main(args: argparse.Namespace) -> int:
         overrides["max_time_s"] = args.max_time
     try:
         if args.sim is not None:
-            sim = json.loads(args.sim)
-            if not isinstance(sim, dict):
-                raise ValueError("sim: must be a JSON object")
-            overrides["sim"] = tuple(sorted(sim.items()))
+            overrides["sim"] = json.loads(args.sim)
         settings = json.loads(args.settings) if args.settings else None
         result = run_experiment(
             args.name, trials=args.trials, seed=args.seed, settings=settings, out_dir=args.out,

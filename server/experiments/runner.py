@@ -12,7 +12,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing
 import os
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable
 
@@ -91,7 +91,8 @@ def conditions_for(name: str, settings: dict | TrialSettings | None = None, over
         unknown = set(overrides) - set(TrialSettings.__dataclass_fields__)
         if unknown:
             raise ValueError(f"overrides: unknown field(s) {', '.join(sorted(unknown))}")
-        conditions = {label: replace(s, **overrides) for label, s in conditions.items()}
+        # JSON-like values (e.g. "sim": {...} from the CLI or REST), checked as custom settings are.
+        conditions = {label: TrialSettings.from_dict({**s.to_dict(), **overrides}) for label, s in conditions.items()}
     return conditions
 
 
