@@ -268,6 +268,8 @@ class Config(BaseModel):
     telemetry_hz: float
     token_required: bool
     version: str
+    solver: dict[str, int] | None
+    """The simulator's constraint solver {iterations, joint_iterations}; None on the real robot."""
     legs: list[str] = list(LEGS)
     motor_names: list[str] = list(MOTOR_NAMES)
 

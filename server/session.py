@@ -55,7 +55,10 @@ def open_robot(settings: Settings) -> Robot:
     if settings.backend == "sim":
         from server.backends.sim import SimRobot
 
-        return SimRobot(seed=settings.seed, control_dt_s=1.0 / settings.rate_hz)
+        return SimRobot(
+            seed=settings.seed, control_dt_s=1.0 / settings.rate_hz, solver_iterations=settings.solver_iterations,
+            joint_solver_iterations=settings.joint_solver_iterations,
+        )
     from server.backends.mboard import MBoardRobot
 
     return MBoardRobot(device=settings.device, control_dt_s=1.0 / settings.rate_hz)

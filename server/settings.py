@@ -39,6 +39,9 @@ class Settings(BaseModel):
     """Frames per second sent to each WebSocket client and the 3D view."""
     data_dir: Path = Path("data")
     seed: int = 0
+    solver_iterations: int = Field(default=50, ge=1, le=10000)
+    joint_solver_iterations: int = Field(default=1, ge=1, le=100)
+    """The simulator's constraint solver (server.backends.sim, docs/simulation.md)."""
     n_cpgs: Literal[1, 3, 6] = 3
     experiment_workers: int | None = Field(default=1, ge=1)
     """Worker processes per experiment job (None = the experiment's default)."""
