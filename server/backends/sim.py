@@ -98,12 +98,12 @@ class SimRobot:
       constant; calibrated, docs/simulation.md).
     - ``foot_stiffness_n_m`` (1000), ``foot_damping_n_s_m`` (40): the compliant foot
       contact that stands in for the foot spring (docs/simulation.md).
-    - ``solver_iterations`` (10), ``joint_solver_iterations`` (4): iterations of PyBullet's
-      constraint solver per physics step, and inner iterations over the joint (servo and
-      limit) rows in each of them (``numNonContactInnerIterations``). Six stiff servoed legs
-      on anchored feet converge slowly in the servo rows: PyBullet's default (50 × 1) leaves
-      a residual ~10× larger than 10 × 4 and costs more; headings and damage results change
-      with it (docs/simulation.md, "Solver convergence").
+    - ``solver_iterations`` (50), ``joint_solver_iterations`` (1): PyBullet's constraint
+      solver (its defaults): iterations per physics step, and inner iterations over the joint
+      (servo and limit) rows in each (``numNonContactInnerIterations``). Six stiff servoed
+      legs on anchored feet are statically indeterminate, the solver converges slowly, and
+      the headings under damage change with these until about 200 × 4 (docs/simulation.md,
+      "Solver convergence").
     - ``perturbation`` (None): a :class:`PerturbationSpec` to draw one per seed, or None.
     """
 
