@@ -255,6 +255,14 @@ class Trajectory(BaseModel):
     """The update of the last point's state (as in ``State.step``)."""
 
 
+class SimConfig(BaseModel):
+    """The simulated robot: which physics engine integrates the one physical model, and how."""
+
+    engine: str
+    physics_dt_s: float
+    solver_iterations: int
+
+
 class Config(BaseModel):
     """``GET /api/config``: what the dashboard needs to embed the 3D view and talk to us."""
 
@@ -268,8 +276,8 @@ class Config(BaseModel):
     telemetry_hz: float
     token_required: bool
     version: str
-    solver: dict[str, int] | None
-    """The simulator's constraint solver {iterations, joint_iterations}; None on the real robot."""
+    sim: SimConfig | None
+    """The simulator's engine and numerics; None on the real robot."""
     legs: list[str] = list(LEGS)
     motor_names: list[str] = list(MOTOR_NAMES)
 

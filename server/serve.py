@@ -40,10 +40,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--telemetry-hz", type=float, default=30.0, help="WebSocket and 3D frame rate (default 30)")
     p.add_argument("--data-dir", type=Path, default=Path("data"), help="experiments and recordings (default ./data)")
     p.add_argument("--seed", type=int, default=0, help="simulator seed (default 0)")
-    p.add_argument("--solver-iterations", type=int, default=50,
-                   help="simulator: constraint solver iterations per physics step (default 50, PyBullet's)")
-    p.add_argument("--joint-solver-iterations", type=int, default=1,
-                   help="simulator: inner solver iterations over the joint rows (default 1; converged: 200 and 4)")
+    p.add_argument("--engine", choices=("pybullet", "mujoco"), default="pybullet",
+                   help="simulator: physics engine (default pybullet; docs/simulation.md)")
+    p.add_argument("--physics-dt", type=float, default=None,
+                   help="simulator: physics step, s (default: the engine's converged step)")
+    p.add_argument("--solver-iterations", type=int, default=None,
+                   help="simulator: constraint solver iterations per physics step (default: the engine's)")
     p.add_argument("--cpgs", type=int, choices=(1, 3, 6), default=3, help="CPGs at start (default 3)")
     p.add_argument("--experiment-workers", type=int, default=1, help="worker processes per experiment job")
     p.add_argument("--allow-origin", action="append", default=[], help="extra browser origin allowed on /ws")
@@ -56,8 +58,8 @@ def settings_from_args(args: argparse.Namespace) -> Settings:
         backend=args.backend, host=args.host, port=args.port,
         viser_port=None if args.no_viser else args.viser_port, device=args.device, token=args.token,
         rate_hz=args.rate, speed=args.speed, telemetry_hz=args.telemetry_hz, data_dir=args.data_dir,
-        seed=args.seed, solver_iterations=args.solver_iterations,
-        joint_solver_iterations=args.joint_solver_iterations, n_cpgs=args.cpgs, experiment_workers=args.experiment_workers,
+        seed=args.seed, engine=args.engine, physics_dt_s=args.physics_dt, solver_iterations=args.solver_iterations,
+        n_cpgs=args.cpgs, experiment_workers=args.experiment_workers,
         allowed_origins=tuple(args.allow_origin),
     )
 

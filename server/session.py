@@ -24,7 +24,7 @@ import numpy as np
 from controller import LocomotionController
 from controller.layout import LEGS, commands_to_joint_angles, standing_commands
 from server.backends.base import LegDamage, Observation, Robot
-from server.schemas import GAIT_PERIODS, CpgState, Direction, Frame, Gait, LegState, Pose, State
+from server.schemas import GAIT_PERIODS, CpgState, Direction, Frame, Gait, LegState, Pose, SimConfig, State
 from server.settings import Settings
 from server.trajectory import Odometry
 from server.warmup import warm_up
@@ -53,12 +53,11 @@ class Conflict(CommandError):
 def open_robot(settings: Settings) -> Robot:
     """The backend named by the settings (the one place that picks one)."""
     if settings.backend == "sim":
-        from server.backends.sim import SimRobot
+        from server.backends.simulation import open_sim_robot
 
-        return SimRobot(
-            seed=settings.seed, control_dt_s=1.0 / settings.rate_hz, solver_iterations=settings.solver_iterations,
-            joint_solver_iterations=settings.joint_solver_iterations,
-        )
+        numerics = {k: v for k, v in (("physics_dt_s", settings.physics_dt_s),
+                                      ("solver_iterations", settings.solver_iterations)) if v is not None}
+        return open_sim_robot(settings.engine, seed=settings.seed, control_dt_s=1.0 / settings.rate_hz, **numerics)
     from server.backends.mboard import MBoardRobot
 
     return MBoardRobot(device=settings.device, control_dt_s=1.0 / settings.rate_hz)
@@ -251,6 +250,13 @@ class RobotSession:
 
     def remove_tap(self, tap: Callable[[Snapshot], None]) -> None:
         self._taps = [t for t in self._taps if t is not tap]
+
+    def sim_config(self) -> SimConfig | None:
+        """The simulated robot's engine and numerics (None on the real robot)."""
+        engine = getattr(self.robot, "engine", None)
+        if engine is None:
+            return None
+        return SimConfig(engine=engine, physics_dt_s=self.robot.physics_dt_s, solver_iterations=self.robot.solver_iterations)
 
     @property
     def loop_alive(self) -> bool:

@@ -39,9 +39,11 @@ class Settings(BaseModel):
     """Frames per second sent to each WebSocket client and the 3D view."""
     data_dir: Path = Path("data")
     seed: int = 0
-    solver_iterations: int = Field(default=50, ge=1, le=10000)
-    joint_solver_iterations: int = Field(default=1, ge=1, le=100)
-    """The simulator's constraint solver (server.backends.sim, docs/simulation.md)."""
+    engine: Literal["pybullet", "mujoco"] = "pybullet"
+    """The simulator's physics engine (server.backends.simulation.ENGINES)."""
+    physics_dt_s: float | None = Field(default=None, gt=0, le=0.05)
+    solver_iterations: int | None = Field(default=None, ge=1, le=10000)
+    """The simulator's numerics; None = the engine's converged defaults (docs/simulation.md)."""
     n_cpgs: Literal[1, 3, 6] = 3
     experiment_workers: int | None = Field(default=1, ge=1)
     """Worker processes per experiment job (None = the experiment's default)."""

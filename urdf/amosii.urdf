@@ -68,16 +68,19 @@
     <origin xyz="0 -0.06 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
     <limit lower="0.3490658504" upper="2.268928028" effort="19.6" velocity="6.16"/>
-    <dynamics damping="0.01" friction="0"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
   <link name="foot_RF">
     <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="0.0296"/><inertia ixx="2.664e-06" iyy="2.664e-06" izz="2.664e-06" ixy="0" ixz="0" iyz="0"/></inertial>
     <visual><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.015"/></geometry><material name="foot"><color rgba="0.1 0.1 0.1 1"/></material></visual>
     <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.015"/></geometry></collision>
   </link>
-  <joint name="foot_joint_RF" type="fixed">
+  <joint name="foot_joint_RF" type="prismatic">
     <parent link="tibia_RF"/><child link="foot_RF"/>
     <origin xyz="0 -0.1 0" rpy="0 0 0"/>
+    <axis xyz="0 1 0"/>
+    <limit lower="0" upper="0.03" effort="1000" velocity="10"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
   <link name="shoulder_RM">
     <inertial><origin xyz="0 -0.0225 0" rpy="0 0 0"/><mass value="0.141"/><inertia ixx="3.422211e-05" iyy="2.085672e-05" izz="3.422211e-05" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -129,16 +132,19 @@
     <origin xyz="0 -0.06 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
     <limit lower="0.3490658504" upper="2.268928028" effort="19.6" velocity="6.16"/>
-    <dynamics damping="0.01" friction="0"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
   <link name="foot_RM">
     <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="0.0296"/><inertia ixx="2.664e-06" iyy="2.664e-06" izz="2.664e-06" ixy="0" ixz="0" iyz="0"/></inertial>
     <visual><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.015"/></geometry><material name="foot"><color rgba="0.1 0.1 0.1 1"/></material></visual>
     <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.015"/></geometry></collision>
   </link>
-  <joint name="foot_joint_RM" type="fixed">
+  <joint name="foot_joint_RM" type="prismatic">
     <parent link="tibia_RM"/><child link="foot_RM"/>
     <origin xyz="0 -0.1 0" rpy="0 0 0"/>
+    <axis xyz="0 1 0"/>
+    <limit lower="0" upper="0.03" effort="1000" velocity="10"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
   <link name="shoulder_RH">
     <inertial><origin xyz="0 -0.0225 0" rpy="0 0 0"/><mass value="0.141"/><inertia ixx="3.422211e-05" iyy="2.085672e-05" izz="3.422211e-05" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -190,16 +196,19 @@
     <origin xyz="0 -0.06 0" rpy="0 0 0"/>
     <axis xyz="1 0 0"/>
     <limit lower="0.3490658504" upper="2.268928028" effort="19.6" velocity="6.16"/>
-    <dynamics damping="0.01" friction="0"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
   <link name="foot_RH">
     <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="0.0296"/><inertia ixx="2.664e-06" iyy="2.664e-06" izz="2.664e-06" ixy="0" ixz="0" iyz="0"/></inertial>
     <visual><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.015"/></geometry><material name="foot"><color rgba="0.1 0.1 0.1 1"/></material></visual>
     <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.015"/></geometry></collision>
   </link>
-  <joint name="foot_joint_RH" type="fixed">
+  <joint name="foot_joint_RH" type="prismatic">
     <parent link="tibia_RH"/><child link="foot_RH"/>
     <origin xyz="0 -0.1 0" rpy="0 0 0"/>
+    <axis xyz="0 1 0"/>
+    <limit lower="0" upper="0.03" effort="1000" velocity="10"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
   <link name="shoulder_LF">
     <inertial><origin xyz="0 0.0225 0" rpy="0 0 0"/><mass value="0.141"/><inertia ixx="3.422211e-05" iyy="2.085672e-05" izz="3.422211e-05" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -251,16 +260,19 @@
     <origin xyz="0 0.06 0" rpy="0 0 0"/>
     <axis xyz="-1 0 0"/>
     <limit lower="0.3490658504" upper="2.268928028" effort="19.6" velocity="6.16"/>
-    <dynamics damping="0.01" friction="0"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
   <link name="foot_LF">
     <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="0.0296"/><inertia ixx="2.664e-06" iyy="2.664e-06" izz="2.664e-06" ixy="0" ixz="0" iyz="0"/></inertial>
     <visual><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.015"/></geometry><material name="foot"><color rgba="0.1 0.1 0.1 1"/></material></visual>
     <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.015"/></geometry></collision>
   </link>
-  <joint name="foot_joint_LF" type="fixed">
+  <joint name="foot_joint_LF" type="prismatic">
     <parent link="tibia_LF"/><child link="foot_LF"/>
     <origin xyz="0 0.1 0" rpy="0 0 0"/>
+    <axis xyz="0 -1 0"/>
+    <limit lower="0" upper="0.03" effort="1000" velocity="10"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
   <link name="shoulder_LM">
     <inertial><origin xyz="0 0.0225 0" rpy="0 0 0"/><mass value="0.141"/><inertia ixx="3.422211e-05" iyy="2.085672e-05" izz="3.422211e-05" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -312,16 +324,19 @@
     <origin xyz="0 0.06 0" rpy="0 0 0"/>
     <axis xyz="-1 0 0"/>
     <limit lower="0.3490658504" upper="2.268928028" effort="19.6" velocity="6.16"/>
-    <dynamics damping="0.01" friction="0"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
   <link name="foot_LM">
     <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="0.0296"/><inertia ixx="2.664e-06" iyy="2.664e-06" izz="2.664e-06" ixy="0" ixz="0" iyz="0"/></inertial>
     <visual><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.015"/></geometry><material name="foot"><color rgba="0.1 0.1 0.1 1"/></material></visual>
     <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.015"/></geometry></collision>
   </link>
-  <joint name="foot_joint_LM" type="fixed">
+  <joint name="foot_joint_LM" type="prismatic">
     <parent link="tibia_LM"/><child link="foot_LM"/>
     <origin xyz="0 0.1 0" rpy="0 0 0"/>
+    <axis xyz="0 -1 0"/>
+    <limit lower="0" upper="0.03" effort="1000" velocity="10"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
   <link name="shoulder_LH">
     <inertial><origin xyz="0 0.0225 0" rpy="0 0 0"/><mass value="0.141"/><inertia ixx="3.422211e-05" iyy="2.085672e-05" izz="3.422211e-05" ixy="0" ixz="0" iyz="0"/></inertial>
@@ -373,15 +388,18 @@
     <origin xyz="0 0.06 0" rpy="0 0 0"/>
     <axis xyz="-1 0 0"/>
     <limit lower="0.3490658504" upper="2.268928028" effort="19.6" velocity="6.16"/>
-    <dynamics damping="0.01" friction="0"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
   <link name="foot_LH">
     <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="0.0296"/><inertia ixx="2.664e-06" iyy="2.664e-06" izz="2.664e-06" ixy="0" ixz="0" iyz="0"/></inertial>
     <visual><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.015"/></geometry><material name="foot"><color rgba="0.1 0.1 0.1 1"/></material></visual>
     <collision><origin xyz="0 0 0" rpy="0 0 0"/><geometry><sphere radius="0.015"/></geometry></collision>
   </link>
-  <joint name="foot_joint_LH" type="fixed">
+  <joint name="foot_joint_LH" type="prismatic">
     <parent link="tibia_LH"/><child link="foot_LH"/>
     <origin xyz="0 0.1 0" rpy="0 0 0"/>
+    <axis xyz="0 -1 0"/>
+    <limit lower="0" upper="0.03" effort="1000" velocity="10"/>
+    <dynamics damping="0" friction="0"/>
   </joint>
 </robot>

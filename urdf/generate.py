@@ -13,7 +13,9 @@ TC axis (0, 0, s), CTr and FTi axes (-s, 0, 0).
 
 Collision shapes are capsules built from a cylinder and two end spheres, because yourdfpy
 (used by the viser scene) does not parse ``<capsule>``. The foot spring of the original
-simulator is not a joint here; the sim backend gives the foot contact compliance instead.
+simulator is a prismatic joint along the tibia (``foot_joint_<leg>``, 0 = extended, positive
+= compressed, up to the spring's travel); its stiffness and damping, like the servos' and the
+contact's, are not URDF properties: they live in ``server.backends.physical_spec``.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from controller.layout import JOINT_MAX_RAD, JOINT_MIN_RAD, LEGS, MOTOR_NAMES, leg_joint_names, pair_index
+from server.backends.physical_spec import AMOSII
 
 OUTPUT = Path(__file__).with_name("amosii.urdf")
 
@@ -48,11 +51,15 @@ TIBIA_LENGTH_M = 0.115  # FTi axis to the bottom of the foot, foot included (§7
 TIBIA = Segment(TIBIA_LENGTH_M - 0.015, 0.013, 0.141)  # up to the foot centre
 FOOT_RADIUS_M = 0.015
 FOOT_MASS_KG = 0.0296
-#: Servo torque limits, N·m, and velocity limit, rad/s (§7); the backbone is 3× stronger.
-LEG_TORQUE_NM = 19.6
-BACKBONE_TORQUE_NM = 3 * LEG_TORQUE_NM
-SERVO_SPEED_RAD_S = 6.16
-FTI_DAMPING = 0.01
+#: Servo limits as the URDF states them, from the one physical spec (the engines apply the
+#: servo model itself; §7's FTi damping of 0.01 is superseded by the servo's back-EMF damping).
+LEG_TORQUE_NM = AMOSII.servo.torque_cap_nm
+BACKBONE_TORQUE_NM = AMOSII.backbone_servo.torque_cap_nm
+SERVO_SPEED_RAD_S = AMOSII.servo.no_load_speed_rad_s
+#: The foot spring's stop: travel along the tibia (the spring force needs no effort limit).
+FOOT_TRAVEL_M = AMOSII.foot.travel_m
+FOOT_JOINT_EFFORT_N = 1000.0
+FOOT_JOINT_SPEED_M_S = 10.0
 
 COLOURS = {
     "trunk": (0.20, 0.35, 0.60, 1.0),
@@ -149,15 +156,15 @@ def _foot_link(name: str) -> str:
 
 def _joint(name: str, kind: str, parent: str, child: str, xyz: tuple[float, float, float],
            axis: tuple[float, float, float] | None = None, limits: tuple[float, float, float] | None = None,
-           damping: float = 0.0) -> str:
+           velocity: float = SERVO_SPEED_RAD_S) -> str:
     out = f'  <joint name="{name}" type="{kind}">\n    <parent link="{parent}"/><child link="{child}"/>\n'
     out += f'    <origin xyz="{_vec(*xyz)}" rpy="0 0 0"/>\n'
     if axis is not None:
         out += f'    <axis xyz="{_vec(*axis)}"/>\n'
     if limits is not None:
         lo, hi, effort = limits
-        out += f'    <limit lower="{_f(lo)}" upper="{_f(hi)}" effort="{_f(effort)}" velocity="{_f(SERVO_SPEED_RAD_S)}"/>\n'
-        out += f'    <dynamics damping="{_f(damping)}" friction="0"/>\n'
+        out += f'    <limit lower="{_f(lo)}" upper="{_f(hi)}" effort="{_f(effort)}" velocity="{_f(velocity)}"/>\n'
+        out += '    <dynamics damping="0" friction="0"/>\n'
     return out + "  </joint>\n"
 
 
@@ -202,9 +209,11 @@ def build_urdf() -> str:
                    (-side, 0, 0), _limits(ctr, LEG_TORQUE_NM)),
             _segment_link(links["tibia"], "tibia", TIBIA, side, foot_radius=FOOT_RADIUS_M),
             _joint(fti, "revolute", links["femur"], links["tibia"], (0.0, side * FEMUR.length_m, 0.0),
-                   (-side, 0, 0), _limits(fti, LEG_TORQUE_NM), damping=FTI_DAMPING),
+                   (-side, 0, 0), _limits(fti, LEG_TORQUE_NM)),
             _foot_link(links["foot"]),
-            _joint(f"foot_joint_{leg}", "fixed", links["tibia"], links["foot"], (0.0, side * TIBIA.length_m, 0.0)),
+            # The foot spring: positive = compressed, towards the knee.
+            _joint(f"foot_joint_{leg}", "prismatic", links["tibia"], links["foot"], (0.0, side * TIBIA.length_m, 0.0),
+                   (0, -side, 0), (0.0, FOOT_TRAVEL_M, FOOT_JOINT_EFFORT_N), velocity=FOOT_JOINT_SPEED_M_S),
         ]
     parts.append("</robot>\n")
     return "".join(parts)

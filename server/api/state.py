@@ -54,6 +54,5 @@ async def config(request: Request) -> Config:
         telemetry_hz=settings.telemetry_hz,
         token_required=settings.token is not None,
         version=_version(),
-        solver={"iterations": settings.solver_iterations, "joint_iterations": settings.joint_solver_iterations}
-        if settings.backend == "sim" else None,
+        sim=request.app.state.session.sim_config(),
     )

@@ -16,14 +16,14 @@ from dataclasses import asdict, dataclass, field, fields
 from controller import DRIVES, LEGS, LocomotionController
 from controller.cpg import validate_period
 from server.backends.base import LegDamage
-from server.backends.sim import PerturbationSpec, SimRobot
+from server.backends.physical_spec import AMOSII
+from server.backends.simulation import ENGINES, PerturbationSpec, open_sim_robot
 from server.trajectory import Odometry
 from server.warmup import WARMUP_UPDATES, warm_up
 
-#: SimRobot keyword arguments a trial may override.
-SIM_OPTIONS = ("control_dt_s", "physics_dt_s", "friction", "servo_gain_per_s", "foot_stiffness_n_m", "foot_damping_n_s_m",
-               "solver_iterations", "joint_solver_iterations")
-INTEGER_SIM_OPTIONS = ("solver_iterations", "joint_solver_iterations")
+#: Numerics of the simulated robot a trial may override (the physics itself: ``physics``).
+SIM_OPTIONS = ("control_dt_s", "physics_dt_s", "solver_iterations")
+INTEGER_SIM_OPTIONS = ("solver_iterations",)
 
 
 @dataclass(frozen=True)
@@ -43,6 +43,11 @@ class TrialSettings:
     settle_s: float = 2.0
     perturbation: PerturbationSpec | None = PerturbationSpec()
     sim: tuple[tuple[str, float], ...] = ()
+    """Numerics (``SIM_OPTIONS``): physics step, solver iterations; the engine's defaults otherwise."""
+    engine: str = ENGINES[0]
+    """The physics engine (server.backends.simulation.ENGINES)."""
+    physics: tuple[tuple[str, float | str], ...] = ()
+    """Overrides of the physical model, dotted names of ``PhysicalSpec`` (``servo.torque_cap_nm``)."""
     tau_l: int | None = None
     """Contralateral delay τL (updates) for the controller; None = the controller's default (90)."""
     path_every: int = 10
@@ -74,6 +79,12 @@ class TrialSettings:
             _check(isinstance(value, int if whole else (int, float)) and not isinstance(value, bool)
                    and math.isfinite(value) and value > 0,
                    "sim", f"{key} must be a positive {'whole ' if whole else ''}number")
+        _check(self.engine in ENGINES, "engine", f"must be one of {', '.join(ENGINES)}")
+        self.physical_spec()  # ValueError naming the physics field
+
+    def physical_spec(self):
+        """The :class:`PhysicalSpec` this trial runs (the default with ``physics`` applied)."""
+        return AMOSII.with_overrides(dict(self.physics))
 
     @classmethod
     def from_dict(cls, data: dict) -> "TrialSettings":
@@ -101,9 +112,10 @@ class TrialSettings:
             damage = kw["damage"] or {}
             _check(isinstance(damage, dict), "damage", "must be an object {leg: mode}")
             kw["damage"] = tuple(sorted(damage.items()))
-        if "sim" in kw:
-            _check(isinstance(kw["sim"], dict), "sim", "must be an object")
-            kw["sim"] = tuple(sorted(kw["sim"].items()))
+        for name in ("sim", "physics"):
+            if name in kw:
+                _check(isinstance(kw[name], dict), name, "must be an object")
+                kw[name] = tuple(sorted(kw[name].items()))
         if "perturbation" in kw and kw["perturbation"] is not None:
             _check(isinstance(kw["perturbation"], dict), "perturbation", "must be an object or null")
             try:
@@ -118,6 +130,7 @@ class TrialSettings:
         out["synchronized"] = list(self.synchronized)
         out["damage"] = dict(self.damage)
         out["sim"] = dict(self.sim)
+        out["physics"] = dict(self.physics)
         return out
 
 
@@ -161,7 +174,8 @@ def run_trial(settings: TrialSettings, seed: int) -> TrialResult:
     """Run one seeded trial (see module doc); deterministic for (settings, seed)."""
     ctrl = build_controller(settings)
     warm_up(ctrl, settings.warmup_updates)
-    robot = SimRobot(seed=seed, perturbation=settings.perturbation, **dict(settings.sim))
+    robot = open_sim_robot(settings.engine, seed=seed, perturbation=settings.perturbation,
+                           physics=settings.physical_spec(), **dict(settings.sim))
     try:
         for leg, mode in settings.damage:
             robot.set_damage(leg, LegDamage(mode))

@@ -1,0 +1,288 @@
+"""AMOSII in PyBullet (amosii.md §6–7): the ``pybullet`` engine of the ``sim`` backend.
+
+One :meth:`PyBulletRobot.apply` is one controller update: the 19 commands become servo
+targets (``simulation.ServoTargets``, §6), then the physics runs ``control_dt_s /
+physics_dt_s`` fixed steps. The physical model is ``physical_spec`` (docs/simulation.md,
+"The physical model"); this module only says how PyBullet integrates it:
+
+- **Servo** τ = clip(k·(q* − q), ±τ_max) − b·q̇: the proportional, saturating part is
+  PyBullet's explicit PD (``PD_CONTROL`` through its built-in ``pdControlPlugin``, evaluated
+  in C++ before every physics step, so no Python runs per step); the back-EMF part b·q̇ is
+  the joint's damping (also explicit, applied outside the saturation). PyBullet's own
+  constraint-based motors are switched off: stiff velocity constraints on six
+  friction-anchored feet made every stance statically indeterminate and the walk depend on
+  where the solver stopped (docs/simulation.md, "Why compliant servos").
+- **Armature** (rotor inertia reflected through the gears) as extra inertia of the servo's
+  child link about the joint axis: PyBullet has no armature. Explicit damping on the light
+  leg links is stable only while step · b / inertia stays below about 2; this is what it is
+  for (physics.md §6). Unlike true rotor inertia it also resists when the parent turns.
+- **Foot spring** a prismatic joint along the tibia driven by the same explicit PD, k and c
+  of the spec, against a stiff contact.
+
+Importable without the web app: it needs numpy, pybullet and ``controller.layout`` only.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pybullet
+
+from controller.layout import LEGS, MOTOR_NAMES, N_MOTORS, standing_commands
+from server.backends.base import LegDamage, Observation
+from server.backends.physical_spec import AMOSII, PhysicalSpec
+from server.backends.simulation import (
+    SETTLE_S,
+    Perturbation,
+    PerturbationSpec,
+    ServoTargets,
+    check_timing,
+    foot_sensor_values,
+    servo_arrays,
+)
+
+URDF_PATH = Path(__file__).resolve().parents[2] / "urdf" / "amosii.urdf"
+#: The largest physics step at which the explicit servo is stable with the spec's armature
+#: and converged (docs/simulation.md, "Convergence").
+DEFAULT_PHYSICS_DT_S = 0.002
+#: Constraint solver iterations per step (contacts and joint limits only: the servos and
+#: the foot springs are forces, not constraints). Converged at this (docs/simulation.md).
+DEFAULT_SOLVER_ITERATIONS = 20
+#: Joint axis in the child link's frame, as generated (urdf/generate.py): TC about z,
+#: CTr and FTi about x, the backbone about y. Index into the inertia diagonal.
+_AXIS_BY_PREFIX = {"T": 2, "C": 0, "F": 0, "B": 1}
+
+
+class PyBulletRobot:
+    """AMOSII in PyBullet, implementing :class:`server.backends.base.Robot`.
+
+    Keyword arguments (defaults in parentheses):
+
+    - ``seed`` (0): seed of the first :meth:`reset`; it only matters with a perturbation.
+    - ``control_dt_s`` (0.05): robot time per controller update (20 Hz, amosii.md §10).
+    - ``physics_dt_s`` (0.002): fixed physics step; must divide ``control_dt_s``.
+    - ``solver_iterations`` (20): PyBullet's constraint solver iterations per step.
+    - ``physics`` (``AMOSII``): the :class:`PhysicalSpec` to build the robot from.
+    - ``perturbation`` (None): a :class:`PerturbationSpec` to draw one per seed, or None.
+    - ``gui`` (False): open the PyBullet GUI instead of DIRECT.
+    """
+
+    name = "sim"
+    engine = "pybullet"
+    #: Paused, the simulated world simply does not step: the posture holds by itself.
+    needs_stream = False
+
+    def __init__(
+        self,
+        *,
+        seed: int = 0,
+        control_dt_s: float = 0.05,
+        physics_dt_s: float = DEFAULT_PHYSICS_DT_S,
+        solver_iterations: int = DEFAULT_SOLVER_ITERATIONS,
+        physics: PhysicalSpec = AMOSII,
+        perturbation: PerturbationSpec | None = None,
+        gui: bool = False,
+        urdf_path: Path = URDF_PATH,
+    ) -> None:
+        self.substeps = check_timing(control_dt_s, physics_dt_s)
+        if not (isinstance(solver_iterations, int) and not isinstance(solver_iterations, bool) and solver_iterations >= 1):
+            raise ValueError("solver_iterations: must be a whole number >= 1")
+        if physics.servo.backlash_rad:
+            raise ValueError("physics: servo.backlash_rad is not modelled by the pybullet engine (use engine mujoco)")
+        self.control_dt_s = float(control_dt_s)
+        self.physics_dt_s = float(physics_dt_s)
+        self.solver_iterations = solver_iterations
+        self.physics = physics
+        self.perturbation_spec = perturbation
+        self.perturbation = Perturbation()
+        self.urdf_path = Path(urdf_path)
+        self._servo = servo_arrays(physics)
+        self._servos = ServoTargets()
+        self._client = pybullet.connect(pybullet.GUI if gui else pybullet.DIRECT)
+        if pybullet.loadPlugin("pdControlPlugin", physicsClientId=self._client) < 0:
+            raise RuntimeError("PyBullet's pdControlPlugin is missing: the servo model needs it")
+        self.reset(seed)
+
+    # --- Robot protocol -------------------------------------------------------------
+    def reset(self, seed: int | None = None) -> Observation:
+        """Rebuild the world, stand the robot at the origin and let it settle (§7 posture)."""
+        if seed is not None:
+            self.seed = int(seed)
+        self.perturbation = Perturbation.draw(self.perturbation_spec, self.seed)
+        c = self._client
+        pybullet.resetSimulation(physicsClientId=c)
+        pybullet.setGravity(0, 0, -self.physics.gravity_m_s2, physicsClientId=c)
+        pybullet.setPhysicsEngineParameter(
+            fixedTimeStep=self.physics_dt_s, numSolverIterations=self.solver_iterations,
+            deterministicOverlappingPairs=1, physicsClientId=c,
+        )
+        plane_shape = pybullet.createCollisionShape(pybullet.GEOM_PLANE, physicsClientId=c)
+        self._plane = pybullet.createMultiBody(0, plane_shape, physicsClientId=c)
+        self._robot = pybullet.loadURDF(
+            str(self.urdf_path), [0, 0, 0.5], pybullet.getQuaternionFromEuler([0, 0, self.perturbation.yaw_rad]),
+            flags=pybullet.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c,
+        )
+        self._index_model()
+        self._build_actuators()
+        friction = self.physics.contact.friction * self.perturbation.friction_scale
+        pybullet.changeDynamics(self._plane, -1, lateralFriction=1.0, physicsClientId=c)
+        for link in range(-1, pybullet.getNumJoints(self._robot, physicsClientId=c)):
+            # PyBullet multiplies the two frictions: the floor is 1, so this is the coefficient.
+            # Friction anchors stop the slow creep of resting contacts.
+            pybullet.changeDynamics(self._robot, link, lateralFriction=friction, frictionAnchor=1, physicsClientId=c)
+        self._servos.offsets = self.perturbation.offsets
+        for j, q in zip(self._joint_ids, self._servos.stance_rad):
+            pybullet.resetJointState(self._robot, j, float(q), physicsClientId=c)
+        self._place_on_ground()
+        self.t = 0.0
+        for _ in range(int(round(SETTLE_S / self.control_dt_s))):
+            self._step(standing_commands())
+        self.t = 0.0
+        return self._observe()
+
+    def apply(self, commands: np.ndarray) -> Observation:
+        """One controller update: servo targets from ``commands`` (clipped, NaN → 0)."""
+        self._step(commands)
+        self.t += self.control_dt_s
+        return self._observe()
+
+    def set_damage(self, leg: str, mode: LegDamage | str | None) -> None:
+        """Break a leg (``ctr_locked``, ``lifted``, ``unpowered``) or repair it (None), live."""
+        self._servos.set_damage(leg, mode)
+
+    @property
+    def damage(self) -> dict[str, LegDamage]:
+        return dict(self._servos.damage)
+
+    def close(self) -> None:
+        if self._client is not None and pybullet.isConnected(self._client):
+            pybullet.disconnect(self._client)
+        self._client = None
+
+    # --- model --------------------------------------------------------------------------
+    def _index_model(self) -> None:
+        c = self._client
+        by_name, links = {}, {}
+        for j in range(pybullet.getNumJoints(self._robot, physicsClientId=c)):
+            info = pybullet.getJointInfo(self._robot, j, physicsClientId=c)
+            by_name[info[1].decode()] = j
+            links[info[12].decode()] = j  # a link's index is the index of its parent joint
+        self._joint_ids = [by_name[n] for n in MOTOR_NAMES]
+        self._foot_joint_ids = [by_name[f"foot_joint_{leg}"] for leg in LEGS]
+        self._foot_links = [links[f"foot_{leg}"] for leg in LEGS]
+        self._foot_slot = {link: i for i, link in enumerate(self._foot_links)}
+        self.mass_kg = sum(
+            pybullet.getDynamicsInfo(self._robot, link, physicsClientId=c)[0]
+            for link in range(-1, pybullet.getNumJoints(self._robot, physicsClientId=c))
+        )
+        inertial = pybullet.getDynamicsInfo(self._robot, -1, physicsClientId=c)
+        # PyBullet reports the base's centre-of-mass frame; the pose is the URDF trunk frame.
+        self._com_to_link = pybullet.invertTransform(inertial[3], inertial[4])
+
+    def _build_actuators(self) -> None:
+        """Motors off, armature and back-EMF damping on the servos, spring PD on the feet."""
+        c, r = self._client, self._robot
+        every = self._joint_ids + self._foot_joint_ids
+        pybullet.setJointMotorControlArray(
+            r, every, pybullet.VELOCITY_CONTROL, targetVelocities=[0.0] * len(every), forces=[0.0] * len(every),
+            physicsClientId=c,
+        )
+        for k, (j, name) in enumerate(zip(self._joint_ids, MOTOR_NAMES)):
+            inertia = list(pybullet.getDynamicsInfo(r, j, physicsClientId=c)[2])
+            inertia[_AXIS_BY_PREFIX[name[0]]] += self._servo["armature"][k]
+            pybullet.changeDynamics(r, j, localInertiaDiagonal=inertia, jointDamping=self._servo["damping"][k],
+                                    linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
+        foot = self.physics.foot
+        for j in self._foot_joint_ids:
+            pybullet.changeDynamics(r, j, jointDamping=0.0, linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
+        n = len(self._foot_joint_ids)
+        pybullet.setJointMotorControlArray(
+            r, self._foot_joint_ids, pybullet.PD_CONTROL, targetPositions=[0.0] * n, targetVelocities=[0.0] * n,
+            positionGains=[foot.stiffness_n_per_m] * n, velocityGains=[foot.damping_n_s_per_m] * n,
+            forces=[1e6] * n, physicsClientId=c,
+        )
+        pybullet.changeDynamics(r, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
+        self._unpowered = np.zeros(N_MOTORS, dtype=bool)
+
+    def _place_on_ground(self) -> None:
+        c = self._client
+        lowest = min(pybullet.getLinkState(self._robot, link, physicsClientId=c)[0][2] for link in self._foot_links)
+        pos, orn = pybullet.getBasePositionAndOrientation(self._robot, physicsClientId=c)
+        foot_radius = pybullet.getCollisionShapeData(self._robot, self._foot_links[0], physicsClientId=c)[0][3][0]
+        pybullet.resetBasePositionAndOrientation(
+            self._robot, [pos[0], pos[1], pos[2] - lowest + foot_radius + 1e-3], orn, physicsClientId=c
+        )
+
+    # --- stepping -----------------------------------------------------------------------
+    def _step(self, commands: np.ndarray) -> None:
+        targets, powered = self._servos.update(commands)
+        c, r = self._client, self._robot
+        if not np.array_equal(~powered, self._unpowered):
+            # An unpowered servo is limp: no drive and, with the motor open, no back-EMF braking.
+            for k in np.flatnonzero(~powered != self._unpowered):
+                damping = 0.0 if not powered[k] else self._servo["damping"][k]
+                pybullet.changeDynamics(r, self._joint_ids[k], jointDamping=damping, physicsClientId=c)
+            self._unpowered = ~powered
+        pybullet.setJointMotorControlArray(
+            r, self._joint_ids, pybullet.PD_CONTROL, targetPositions=targets.tolist(),
+            targetVelocities=[0.0] * N_MOTORS, positionGains=self._servo["stiffness"].tolist(),
+            velocityGains=[0.0] * N_MOTORS, forces=np.where(powered, self._servo["torque_cap"], 0.0).tolist(),
+            physicsClientId=c,
+        )
+        for _ in range(self.substeps):
+            pybullet.stepSimulation(physicsClientId=c)
+
+    # --- sensing ------------------------------------------------------------------------
+    def pose(self) -> np.ndarray:
+        """x, y, z, roll, pitch, yaw of the trunk frame (m, rad, world frame)."""
+        c = self._client
+        pos, orn = pybullet.getBasePositionAndOrientation(self._robot, physicsClientId=c)
+        pos, orn = pybullet.multiplyTransforms(pos, orn, *self._com_to_link)
+        return np.array([*pos, *pybullet.getEulerFromQuaternion(orn)])
+
+    def foot_compression_m(self) -> np.ndarray:
+        """How far each foot spring is compressed (LEGS order), m."""
+        states = pybullet.getJointStates(self._robot, self._foot_joint_ids, physicsClientId=self._client)
+        return np.array([s[0] for s in states])
+
+    def joint_velocities(self) -> np.ndarray:
+        """The 19 servo joint speeds, rad/s."""
+        states = pybullet.getJointStates(self._robot, self._joint_ids, physicsClientId=self._client)
+        return np.array([s[1] for s in states])
+
+    def _observe(self) -> Observation:
+        c = self._client
+        states = pybullet.getJointStates(self._robot, self._joint_ids, physicsClientId=c)
+        q = np.array([s[0] for s in states])
+        forces = np.zeros(6)
+        for point in pybullet.getContactPoints(self._robot, self._plane, physicsClientId=c):
+            slot = self._foot_slot.get(point[3])
+            if slot is not None:
+                forces[slot] += point[9]
+        return Observation(
+            t=self.t,
+            joints=q[:18],
+            joints_measured=True,
+            contacts=forces > 0.0,
+            contact_forces_n=forces,
+            foot_sensors=foot_sensor_values(forces, self.mass_kg, self.physics.gravity_m_s2),
+            pose=self.pose(),
+            sensors={"BJ_rad": float(q[18])},
+        )
+
+    @property
+    def physics_client(self) -> int:
+        """The PyBullet client id (for benchmarks and debugging views)."""
+        return self._client
+
+    @property
+    def joint_targets(self) -> np.ndarray:
+        """The 19 servo targets of the last update, rad (after damage and offsets)."""
+        return self._servos.targets.copy()
+
+    def __enter__(self) -> "PyBulletRobot":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
