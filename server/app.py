@@ -52,6 +52,7 @@ def create_app(settings: Settings) -> FastAPI:
             app.state.experiments = runner
             app.state.telemetry = telemetry
             app.state.viser_port = None
+            app.state.scene = None
             session.start_loop()
             telemetry.start()
             stack.push_async_callback(telemetry.stop)
@@ -61,6 +62,7 @@ def create_app(settings: Settings) -> FastAPI:
                 scene = RobotScene(session, settings.host, settings.viser_port, settings.telemetry_hz)
                 stack.callback(scene.close)
                 app.state.viser_port = scene.port
+                app.state.scene = scene
             log.info("serving %s backend, loop at %s Hz", session.robot.name, settings.target_wall_hz or "max")
             yield
 
@@ -68,6 +70,8 @@ def create_app(settings: Settings) -> FastAPI:
         title="hexapod-cpg",
         summary="Control server of the AMOSII hexapod driven by multiple chaotic CPGs (Ren et al., IROS 2012).",
         lifespan=lifespan,
+        # Operation ids "tag-name" (cpgs-patch_cpg): what generated clients name their functions.
+        generate_unique_id_function=lambda route: f"{route.tags[0]}-{route.name}" if route.tags else route.name,
     )
     app.state.settings = settings
 
