@@ -1,11 +1,16 @@
-"""The viser 3D view of the live robot (issue 4).
+"""The viser 3D view of the live robot (docs/api.md, "3D view").
 
 The AMOSII URDF (urdf/amosii.urdf, amosii.md §7) is animated from the measured joint
 angles (or the commanded ones when the backend measures none) and the body pose. Damaged
-legs are coloured; the trajectory trace and the straight reference line (along the heading
-at reset, amosii.md §9) lie on the floor. Every node is created once; each frame is one
-atomic batch of property updates, written by this module's own thread from the session's
-latest update, so the loop thread never waits for the 3D view.
+legs are coloured, a marker on each foot is filled while the foot is on the ground; the
+trajectory trace and the straight reference line (along the heading at reset, amosii.md §9)
+lie on the floor. Every node is created once; each frame is one atomic batch of property
+updates, written by this module's own thread from the session's latest update, so the loop
+thread never waits for the 3D view.
+
+The view is embedded in the dashboard, so it shows the robot and none of viser's chrome:
+no logo, the control panel minimized (the camera switch is the dashboard's, PUT
+/api/view3d), viser's own "software rendering" notice withdrawn (the dashboard words it).
 """
 
 from __future__ import annotations
@@ -18,9 +23,10 @@ import numpy as np
 import viser
 import viser.transforms as tf
 import yourdfpy
+from viser._messages import RemoveNotificationMessage
 from viser.extras import ViserUrdf
 
-from controller.layout import LEG_JOINT_NAMES, LEGS, commands_to_joint_angles
+from controller.layout import LEG_JOINT_NAMES, LEGS, commands_to_joint_angles, standing_commands
 from server.backends.base import LegDamage
 from server.session import RobotSession, Snapshot
 
@@ -43,14 +49,57 @@ def rgb255(rgb: tuple[float, float, float]) -> tuple[int, int, int]:
 
 
 REFERENCE_RGB = (0.2, 0.7, 0.3)
+#: Foot contact markers: filled on the ground, a wire outline in the air (the dashboard's
+#: top view draws feet the same way).
+CONTACT_RGB = (0.09, 0.64, 0.29)
+CONTACT_RADIUS_M = 0.022
 #: Trace length in points; the trace keeps the most recent ones.
 TRACE_POINTS = 2000
 #: Minimum distance between two trace points, m (a path, not a pile of samples).
 TRACE_SPACING_M = 0.01
 REFERENCE_LENGTH_M = 3.0
-#: Camera offset from the body while following, m (behind, left, above).
-CAMERA_OFFSET_M = np.array([-0.9, 0.6, 0.6])
+#: The camera looks at the body from behind, left and above (a unit direction) ...
+CAMERA_DIRECTION = np.array([-0.9, 0.6, 0.6]) / np.linalg.norm([-0.9, 0.6, 0.6])
+#: ... through a lens of this vertical field of view ...
+CAMERA_FOV_RAD = np.deg2rad(50.0)
+#: ... from the distance at which the standing robot fills this fraction of the view height.
+ROBOT_VIEW_FRACTION = 1.0 / 3.0
 FLOOR_Z_M = 0.002
+#: viser's notification id for its software-WebGL warning (viser client BrowserWarning.tsx).
+VISER_SOFTWARE_GL_NOTICE = "webgl-software-rendering"
+
+
+def view_fraction(corners: np.ndarray, distance: float, direction: np.ndarray = CAMERA_DIRECTION,
+                  fov: float = CAMERA_FOV_RAD) -> float:
+    """Fraction of the view height the points (relative to the look-at point) fill for a
+    perspective camera at ``distance`` along ``direction``, z up."""
+    forward = -direction
+    right = np.cross(forward, (0.0, 0.0, 1.0))
+    right /= np.linalg.norm(right)
+    up = np.cross(right, forward)
+    rel = corners - distance * direction
+    y = (rel @ up) / ((rel @ forward) * np.tan(fov / 2))
+    return float((y.max() - y.min()) / 2)
+
+
+def standing_corners(urdf: yourdfpy.URDF) -> np.ndarray:
+    """The eight corners of the standing robot's bounding box, about its body origin (this
+    poses ``urdf``)."""
+    standing = commands_to_joint_angles(standing_commands())
+    urdf.update_cfg({name: standing[LEG_JOINT_NAMES.index(name)] if name in LEG_JOINT_NAMES else 0.0
+                     for name in urdf.actuated_joint_names})
+    low, high = urdf.scene.bounds
+    return np.array([[x, y, z] for x in (low[0], high[0]) for y in (low[1], high[1]) for z in (low[2], high[2])])
+
+
+def framing_distance(corners: np.ndarray, fraction: float = ROBOT_VIEW_FRACTION) -> float:
+    """Camera distance at which ``corners`` fill ``fraction`` of the view height (bisection:
+    the fraction falls as the distance grows)."""
+    near, far = 0.05, 20.0
+    for _ in range(60):
+        mid = (near + far) / 2
+        near, far = (mid, far) if view_fraction(corners, mid) > fraction else (near, mid)
+    return (near + far) / 2
 
 
 class Trace:
@@ -112,7 +161,13 @@ class RobotScene:
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.port = self.server.get_port()
         self.follow = True
+        """The camera follows the body (PUT /api/view3d); off, the user orbits freely."""
         self._stop = threading.Event()
+        gui = self.server.gui
+        gui.configure_theme(show_logo=False, show_share_button=False, control_width="small")
+        # viser cannot hide its control panel: minimized to its connection chip, bottom left.
+        gui.main_panel.minimize()
+        gui.main_panel.float(x=8, y=-8, width=150)
         scene = self.server.scene
         scene.set_up_direction("+z")
         scene.add_grid("/floor", width=6.0, height=6.0, cell_size=0.1, position=(1.5, 0.0, 0.0))
@@ -120,6 +175,12 @@ class RobotScene:
         urdf = yourdfpy.URDF.load(URDF_PATH)
         self.urdf = ViserUrdf(self.server, urdf, root_node_name="/amosii", mesh_color_override=HEALTHY_RGB)
         self._init_joint_poses(urdf)
+        self.camera_offset = framing_distance(standing_corners(urdf)) * CAMERA_DIRECTION
+        self.server.initial_camera.fov = CAMERA_FOV_RAD
+        self.server.initial_camera.position = self.camera_offset
+        self.server.initial_camera.look_at = (0.0, 0.0, 0.0)
+        self._contacts = self._add_contact_markers()
+        self._contact_shown: list[bool | None] = [None] * len(LEGS)
         self._leg_meshes = {leg: [m for m in self.urdf._meshes if _leg_of(m.name) == leg] for leg in LEGS}
         self._colours = {leg: None for leg in LEGS}
         self.trace = Trace()
@@ -127,8 +188,7 @@ class RobotScene:
         self._reference = scene.add_line_segments("/reference", self._reference_segment(None), REFERENCE_RGB,
                                                   thickness=0.006)
         self._reference_from = None
-        follow = self.server.gui.add_checkbox("Camera follows", initial_value=True)
-        follow.on_update(lambda _: setattr(self, "follow", follow.value))
+        self.server.on_client_connect(self._on_connect)
         self._thread = threading.Thread(target=self._run, name="viser-scene", daemon=True)
         self._thread.start()
 
@@ -157,6 +217,18 @@ class RobotScene:
         self._joint_origin_wxyz = np.array(origins)
         self._joint_axes = np.array(axes)
         self._joint_index = np.array(index)
+
+    def _add_contact_markers(self) -> list:
+        """One sphere per foot, a child of the foot's frame (LEGS order)."""
+        feet = {frame.name.rsplit("/", 1)[-1]: frame.name for frame in self.urdf._joint_frames}
+        return [self.server.scene.add_icosphere(f"{feet[f'foot_{leg}']}/contact", radius=CONTACT_RADIUS_M,
+                                                color=rgb255(CONTACT_RGB), wireframe=True, cast_shadow=False)
+                for leg in LEGS]
+
+    def _on_connect(self, client: viser.ClientHandle) -> None:
+        # viser shows its software-WebGL notice on every load and it cannot be closed from
+        # the embedding page; the dashboard says it once in its own words (web/js/main.js).
+        client._websock_connection.queue_message(RemoveNotificationMessage(VISER_SOFTWARE_GL_NOTICE))
 
     def _pose_joints(self, angles: np.ndarray) -> None:
         half = angles[self._joint_index] / 2.0
@@ -200,6 +272,11 @@ class RobotScene:
                     self._colours[leg] = mode
                     for mesh in self._leg_meshes[leg]:
                         mesh.color = rgb255(HEALTHY_RGB if mode is None else DAMAGE_RGB[mode])
+            if s.contacts is not None:
+                for marker, shown, on_ground in zip(self._contacts, self._contact_shown, s.contacts):
+                    if bool(on_ground) is not shown:
+                        marker.wireframe = not on_ground
+                self._contact_shown = [bool(c) for c in s.contacts]
             if s.pose is None:
                 return
             position = s.pose[:3]
@@ -214,5 +291,8 @@ class RobotScene:
                 self._trace_handle.points = self.trace.segments()
             if self.follow:
                 for client in self.server.get_clients().values():
-                    client.camera.look_at = position
-                    client.camera.position = position + CAMERA_OFFSET_M
+                    # A tab closed since get_clients(): the write is never delivered, and
+                    # that is all it is (no warning for it).
+                    with client._websock_connection.get_message_buffer().sanctioned_dead_writes():
+                        client.camera.look_at = position
+                        client.camera.position = position + self.camera_offset

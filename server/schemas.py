@@ -518,3 +518,13 @@ class CompensationInfo(BaseModel):
 class CompensationCreated(BaseModel):
     id: str
     url: str
+
+
+# --- the 3D view ----------------------------------------------------------------------
+
+
+class View3d(Strict):
+    """``GET/PUT /api/view3d``: settings of the viser 3D view, shared by every viewer."""
+
+    follow: bool = Field(strict=True)
+    """The camera follows the robot's body; off, each viewer orbits freely."""

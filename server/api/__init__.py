@@ -1,6 +1,6 @@
-"""REST routers, one per resource (issue 4). ``ROUTERS`` is what the app mounts."""
+"""REST routers, one per resource (docs/api.md). ``ROUTERS`` is what the app mounts."""
 
-from server.api import compensate, cpgs, drive, experiments, gait, legs, network, recordings, run, state
+from server.api import compensate, cpgs, drive, experiments, gait, legs, network, recordings, run, state, view3d
 
 ROUTERS = (
     state.router,
@@ -13,4 +13,5 @@ ROUTERS = (
     experiments.router,
     recordings.router,
     compensate.router,
+    view3d.router,
 )

@@ -10,15 +10,16 @@ import { RunControls } from "./run.js";
 import { LivePlots } from "./plots.js";
 import { ExperimentsView } from "./experiments.js";
 import { CompensatePanel } from "./compensate.js";
+import { View3dPanel } from "./view3d.js";
 
 const $ = (id) => document.getElementById(id);
 
-function toast(message, kind = "info") {
+function toast(message, kind = "info", ms = kind === "error" ? 6000 : 2500) {
   const el = document.createElement("div");
   el.className = `toast ${kind}`;
   el.textContent = message;
   $("toasts").append(el);
-  setTimeout(() => el.remove(), kind === "error" ? 6000 : 2500);
+  setTimeout(() => el.remove(), ms);
 }
 
 const pending = new PendingEdits();
@@ -44,6 +45,7 @@ app.plots = new LivePlots(app);
 app.compensate = new CompensatePanel(app);
 const panels = [new RunControls(app), new CpgPanel(app), new LegsPanel(app), app.plots, app.compensate];
 const experiments = new ExperimentsView(app);
+const view3d = new View3dPanel(app);
 
 function showConnection() {
   const el = $("connection");
@@ -85,48 +87,8 @@ async function loadConfig() {
   } catch {
     return;
   }
-  for (const p of [...panels, experiments]) if (p.onConfig) p.onConfig(app.config);
-  show3d();
+  for (const p of [...panels, experiments, view3d]) if (p.onConfig) p.onConfig(app.config);
   showConnection();
-}
-
-// The 3D view is the viser server's own page, on its own port of the same host. It renders
-// continuously, so it can be switched off (remembered per browser; ?3d=off in the URL).
-const VIEW3D_KEY = "hexapod-cpg-3d";
-if (new URLSearchParams(location.search).get("3d") === "off") localStorage.setItem(VIEW3D_KEY, "off");
-$("viser-toggle").addEventListener("click", () => {
-  localStorage.setItem(VIEW3D_KEY, localStorage.getItem(VIEW3D_KEY) === "off" ? "on" : "off");
-  show3d();
-});
-
-// On loopback the view is loaded from the other name of this machine (127.0.0.1 <-> localhost):
-// a different site gets its own renderer process, so the 3D view's rendering cannot starve
-// this page's main thread (measured in headless Chromium with software WebGL: telemetry at
-// the page fell from 29 to 2.4 frames/s with a same-site iframe, 29 with this).
-function view3dUrl(port) {
-  const other = { "127.0.0.1": "localhost", localhost: "127.0.0.1" }[location.hostname];
-  return `${location.protocol}//${other || location.hostname}:${port}/`;
-}
-
-function show3d() {
-  const port = app.config ? app.config.viser_port : null;
-  const on = localStorage.getItem(VIEW3D_KEY) !== "off";
-  const frame = $("viser"), link = $("viser-link"), toggle = $("viser-toggle"), note = $("viser-missing");
-  toggle.setAttribute("aria-pressed", String(on));
-  toggle.hidden = port === null;
-  link.hidden = port === null;
-  note.hidden = port !== null && on;
-  note.textContent = port === null ? "3D view not available from this server." : "3D view off.";
-  if (port === null || !on) {
-    frame.removeAttribute("src");
-    frame.hidden = true;
-    if (port !== null) link.href = view3dUrl(port);
-    return;
-  }
-  const url = view3dUrl(port);
-  frame.hidden = false;
-  if (frame.getAttribute("src") !== url) frame.src = url;
-  link.href = url;
 }
 
 // Frames arrive at 20 Hz or more; draw at most once per animation frame.

@@ -1,0 +1,60 @@
+"""The viser 3D view without a browser: camera framing, foot contact markers, the follow
+switch over REST (docs/api.md, "3D view")."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import yourdfpy
+from fastapi.testclient import TestClient
+from live_server import free_port
+
+from server.app import create_app
+from server.scene import (CAMERA_DIRECTION, URDF_PATH, RobotScene, framing_distance, standing_corners,
+                          view_fraction)
+from server.session import RobotSession
+from server.settings import Settings
+
+
+def test_the_standing_robot_fills_a_third_of_the_view_height():
+    corners = standing_corners(yourdfpy.URDF.load(URDF_PATH))
+    distance = framing_distance(corners)
+    assert view_fraction(corners, distance) == pytest.approx(1 / 3, abs=1e-6)
+    # Closer is bigger: the old fixed offset (1.24 m at viser's 75 degree lens) showed it at a fifth.
+    assert view_fraction(corners, distance / 2) > 0.5
+    assert view_fraction(corners, 1.24, fov=np.deg2rad(75)) < 0.22
+    # Behind, left and above the body.
+    assert CAMERA_DIRECTION[0] < 0 < CAMERA_DIRECTION[1] and CAMERA_DIRECTION[2] > 0
+
+
+@pytest.fixture(scope="module")
+def scene(tmp_path_factory):
+    session = RobotSession(Settings(data_dir=tmp_path_factory.mktemp("scene"), viser_port=None))
+    s = RobotScene(session, "127.0.0.1", free_port(), 30.0)
+    yield s
+    s.close()
+    session.robot.close()
+
+
+def test_foot_markers_are_filled_on_the_ground_and_wire_in_the_air(scene):
+    contacts = np.array([True, False, True, False, True, False])
+    scene.render(dataclasses.replace(scene.session.latest, contacts=contacts))
+    assert [not m.wireframe for m in scene._contacts] == contacts.tolist()
+    scene.render(dataclasses.replace(scene.session.latest, contacts=~contacts))
+    assert [not m.wireframe for m in scene._contacts] == (~contacts).tolist()
+    # Each marker sits on its leg's foot.
+    assert [m.name.rsplit("/", 2)[-2] for m in scene._contacts] == ["foot_RF", "foot_RM", "foot_RH", "foot_LF", "foot_LM", "foot_LH"]
+
+
+def test_the_follow_switch_is_a_rest_setting(tmp_path):
+    with TestClient(create_app(Settings(data_dir=tmp_path, viser_port=free_port()))) as client:
+        assert client.get("/api/view3d").json() == {"follow": True}
+        assert client.put("/api/view3d", json={"follow": False}).json() == {"follow": False}
+        assert client.app.state.scene.follow is False
+        assert client.get("/api/view3d").json() == {"follow": False}
+        assert client.put("/api/view3d", json={"follow": 1}).status_code == 422  # a bool, strictly
+    with TestClient(create_app(Settings(data_dir=tmp_path, viser_port=None))) as client:
+        response = client.get("/api/view3d")
+        assert response.status_code == 404 and "--no-viser" in response.json()["detail"]
