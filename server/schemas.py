@@ -528,3 +528,56 @@ class View3d(Strict):
 
     follow: bool = Field(strict=True)
     """The camera follows the robot's body; off, each viewer orbits freely."""
+
+
+# --- replay of recordings -------------------------------------------------------------
+
+
+class ReplayCpg(BaseModel):
+    id: int
+    period: int | None
+    synchronized: bool | None
+    effective_period: int | None
+    """The period it runs at: the master's while synchronized."""
+    output: list[float] = Field(min_length=2, max_length=2)
+
+
+class ReplayFrame(BaseModel):
+    """One recorded controller update in the shape of a telemetry frame (``Frame``), with
+    what a recording keeps (no loop statistics, drive, sensors, μ or convergence)."""
+
+    row: int
+    """Index of the row in the recording, from 0."""
+    t: float
+    step: int
+    running: bool
+    estop: bool
+    connected: bool
+    network: int
+    cpgs: list[ReplayCpg]
+    motors: list[float] = Field(min_length=19, max_length=19)
+    joints: list[float] | None
+    joints_measured: bool
+    contacts: list[bool] | None
+    swing: list[bool] = Field(min_length=6, max_length=6)
+    legs: dict[str, DamageMode | None]
+    pose: Pose | None
+    odometry: dict[str, float | None] | None
+    """distance_m, lateral_deviation_m, heading_change_deg."""
+
+
+class ReplayPage(BaseModel):
+    """``GET /api/recordings/{id}/frames``: a bounded page of a recording."""
+
+    recording: RecordingInfo
+    start: int
+    frames: list[ReplayFrame]
+
+
+class ReplayPath(BaseModel):
+    """``GET /api/recordings/{id}/path``: the body's path over the whole recording, thinned."""
+
+    points: list[tuple[int, float, float]]
+    """[row, x, y] (world, m), at most ``max_points`` rows evenly spaced, the last row included."""
+    resets: list[int]
+    """Rows where the robot was reset (its step counter went back): a path starts again there."""

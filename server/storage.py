@@ -141,6 +141,14 @@ class Storage:
     def recordings(self) -> list[dict[str, Any]]:
         return [dict(r) for r in self._read("SELECT id, name, created, active, rows FROM recordings ORDER BY created")]
 
+    def recording_rows(self, rec_id: str, start: int, count: int) -> tuple[list[str], list[str]]:
+        """The columns and the committed rows ``start`` .. ``start + count - 1`` of a recording
+        (CSV lines), for reading it in bounded pages."""
+        (header,) = self._read("SELECT header FROM recordings WHERE id=?", (rec_id,))[0]
+        rows = self._read("SELECT line FROM recording_rows WHERE recording_id=? AND seq>=? AND seq<? ORDER BY seq",
+                          (rec_id, start, start + count))
+        return header.split(","), [r["line"] for r in rows]
+
     def recording_csv(self, rec_id: str, chunk: int = 2000) -> Iterator[str]:
         """The recording as CSV text, header first, in chunks (committed rows only)."""
         (header,) = self._read("SELECT header FROM recordings WHERE id=?", (rec_id,))[0]

@@ -1,6 +1,7 @@
 """REST routers, one per resource (docs/api.md). ``ROUTERS`` is what the app mounts."""
 
-from server.api import compensate, cpgs, drive, experiments, gait, legs, network, recordings, run, state, view3d
+from server.api import (compensate, cpgs, drive, experiments, gait, legs, network, recordings, replay, run, state,
+                        view3d)
 
 ROUTERS = (
     state.router,
@@ -12,6 +13,7 @@ ROUTERS = (
     run.router,
     experiments.router,
     recordings.router,
+    replay.router,
     compensate.router,
     view3d.router,
 )

@@ -121,7 +121,8 @@ export class CpgPanel {
       if (c.synchronized) badge = `<span class="badge ok">follows master</span>`;
       else if (c.period === null) badge = `<span class="badge chaos">chaotic</span>`;
       else if (c.converged) badge = `<span class="badge ok">orbit converged</span>`;
-      else badge = `<span class="badge wait">converging…</span>`;
+      else if (c.converged === false) badge = `<span class="badge wait">converging…</span>`;
+      else badge = "";  // not known (a replayed recording keeps no convergence)
       const x1 = c.output ? c.output[0].toFixed(3) : "—";
       v.stat.innerHTML = `<span>μ ${mu}</span><span>x₁ ${x1}</span>${badge}`;
     });

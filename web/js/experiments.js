@@ -259,7 +259,15 @@ export class ExperimentsView {
       a.download = `recording-${r.id}.csv`;
       a.textContent = "CSV";
       a.setAttribute("aria-label", `Download ${r.name || "recording " + r.id} as CSV`);
-      li.append(text, a);
+      const replay = document.createElement("button");
+      replay.className = "btn replay";
+      replay.textContent = "Replay";
+      replay.disabled = !r.rows;
+      replay.setAttribute("aria-label", `Replay ${r.name || "recording " + r.id}`);
+      replay.addEventListener("click", () => this.app.replay.open(r));
+      const actions = document.createElement("div");
+      actions.append(replay, " ", a);
+      li.append(text, actions);
       return li;
     }));
   }

@@ -11,6 +11,7 @@ import { LivePlots } from "./plots.js";
 import { ExperimentsView } from "./experiments.js";
 import { CompensatePanel } from "./compensate.js";
 import { View3dPanel } from "./view3d.js";
+import { Replay } from "./replay.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -38,12 +39,20 @@ async function send(method, path, body, key) {
   }
 }
 
-// frame: the latest telemetry frame (it carries everything the panels show); config: /api/config.
-const app = { api, send, toast, pending, history: new FrameHistory(), frame: null, config: null };
+// liveFrame, liveHistory: the latest telemetry frame (it carries everything the panels show)
+// and the frames before it. frame, history: what the panels show, the live ones unless a
+// recording is replayed (replay.js). config: /api/config.
+const liveHistory = new FrameHistory();
+const app = { api, send, toast, pending, liveHistory, history: liveHistory, liveFrame: null, frame: null, config: null };
 
 app.plots = new LivePlots(app);
 app.compensate = new CompensatePanel(app);
-const panels = [new RunControls(app), new CpgPanel(app), new LegsPanel(app), app.plots, app.compensate];
+app.replay = new Replay(app);
+// The top bar always shows the live robot; the other panels show app.frame.
+const runControls = new RunControls(app);
+const framePanels = [new CpgPanel(app), new LegsPanel(app), app.plots, app.compensate];
+const panels = [runControls, ...framePanels];
+app.renderFrame = () => { for (const p of framePanels) p.render(app.frame); };
 const experiments = new ExperimentsView(app);
 const view3d = new View3dPanel(app);
 
@@ -76,7 +85,7 @@ function setConnection(state) {
 
 async function loadTrajectory() {
   try {
-    app.history.seedPath(await api("GET", "/api/trajectory"));
+    liveHistory.seedPath(await api("GET", "/api/trajectory"));
   } catch { /* shown by the connection indicator */ }
 }
 
@@ -94,15 +103,17 @@ async function loadConfig() {
 // Frames arrive at 20 Hz or more; draw at most once per animation frame.
 let drawQueued = false;
 function onFrame(frame) {
-  const previous = app.frame;
-  app.frame = frame;
-  app.history.push(frame);
+  const previous = app.liveFrame;
+  app.liveFrame = frame;
+  liveHistory.push(frame);
+  if (!app.replay.active) app.frame = frame;
   if (previous && previous.connected !== frame.connected) showConnection();
   if (!drawQueued) {
     drawQueued = true;
     requestAnimationFrame(() => {
       drawQueued = false;
-      for (const p of panels) p.render(app.frame);
+      runControls.render(app.liveFrame);
+      if (!app.replay.active) app.renderFrame();
     });
   }
 }
@@ -131,6 +142,7 @@ function selectTab(tab) {
   else experiments.hide();
   window.dispatchEvent(new Event("resize"));
 }
+app.showLive = () => selectTab(tabs[0]);
 for (const t of tabs) {
   t.addEventListener("click", () => selectTab(t));
   t.addEventListener("keydown", (e) => {
