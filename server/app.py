@@ -20,7 +20,7 @@ from fastapi.staticfiles import StaticFiles
 
 from server.api import ROUTERS
 from server.api.experiments import ExperimentRunner
-from server.session import RobotSession
+from server.robot_process import RobotProcess
 from server.settings import Settings
 from server.storage import Recorder, Storage
 from server.ws import Telemetry
@@ -37,7 +37,7 @@ def create_app(settings: Settings) -> FastAPI:
         async with contextlib.AsyncExitStack() as stack:
             storage = Storage(settings.data_dir)
             stack.callback(storage.close)
-            session = RobotSession(settings)
+            session = RobotProcess(settings)
             stack.callback(session.stop_loop)
             recorder = Recorder(storage)
             stack.callback(recorder.close)
@@ -63,7 +63,7 @@ def create_app(settings: Settings) -> FastAPI:
                 stack.callback(scene.close)
                 app.state.viser_port = scene.port
                 app.state.scene = scene
-            log.info("serving %s backend, loop at %s Hz", session.robot.name, settings.target_wall_hz or "max")
+            log.info("serving %s backend, loop at %s Hz", session.robot_name, settings.target_wall_hz or "max")
             yield
 
     app = FastAPI(

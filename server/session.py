@@ -1,9 +1,10 @@
-"""The robot session: the one object that owns controller + backend (design.md, issue 4).
+"""The robot session: the one object that owns controller + backend (design.md).
 
 A single loop thread runs the controller at a fixed rate paced against the clock; every
-other thread (REST, WebSocket, viser) sends commands through :meth:`RobotSession.submit`
-and reads the latest :class:`Snapshot`. Commands are applied between updates, so the
-controller and the physics are only ever touched by the loop thread.
+other thread sends commands through :meth:`RobotSession.submit` and reads the latest
+:class:`Snapshot`. Commands are applied between updates, so the controller and the physics
+are only ever touched by the loop thread. The server runs the session in a process of its
+own (server.robot_process), so the web side cannot take the loop's interpreter from it.
 """
 
 from __future__ import annotations
@@ -221,6 +222,8 @@ class RobotSession:
         self._commands: queue.SimpleQueue[tuple[Callable[[], str], concurrent.futures.Future]] = queue.SimpleQueue()
         self._taps: list[Callable[[Snapshot], None]] = []
         self._stop = threading.Event()
+        self._wake = threading.Event()
+        """Set by a new command (and by stop): a waiting loop applies it at once."""
         self._thread: threading.Thread | None = None
         self.running = False
         self.estop = False
@@ -239,6 +242,7 @@ class RobotSession:
 
     def stop_loop(self, timeout_s: float = 5.0) -> None:
         self._stop.set()
+        self._wake.set()
         if self._thread is not None:
             self._thread.join(timeout_s)
         self._fail_pending(CommandError("the server is shutting down"))
@@ -263,6 +267,25 @@ class RobotSession:
         return self._thread is not None and self._thread.is_alive()
 
     @property
+    def robot_name(self) -> str:
+        return self.robot.name
+
+    def loop_summary(self) -> dict[str, Any]:
+        """The loop's self-measurement (server.schemas.LoopStats)."""
+        return self.stats.summary()
+
+    def link_status(self) -> dict[str, Any] | None:
+        """The backend's own view of its link, current even when no update runs; None
+        for a backend without a link."""
+        link_status = getattr(self.robot, "link_status", None)
+        return None if link_status is None else link_status()
+
+    def trajectory(self) -> tuple[int, list[tuple[float, float]], int]:
+        """The path since the last reset: (updates per point, [x, y] points, step)."""
+        path = self.path
+        return path.every_updates, list(path.points), self.latest.step
+
+    @property
     def latest(self) -> Snapshot:
         return self._latest
 
@@ -275,6 +298,7 @@ class RobotSession:
             future.set_exception(CommandError("the server is shutting down"))
         else:
             self._commands.put((command, future))
+            self._wake.set()
         return future
 
     # --- commands (built anywhere, executed in the loop thread) --------------------------
@@ -358,6 +382,14 @@ class RobotSession:
         def run() -> str:
             self._reset_robot()
             return "reset to the origin"
+
+        return run
+
+    def cmd_sequence(self, *commands: Callable[[], str]) -> Callable[[], str]:
+        """The commands one after the other, between the same two updates."""
+
+        def run() -> str:
+            return "; ".join(command() for command in commands)
 
         return run
 
@@ -552,7 +584,7 @@ class RobotSession:
                     log.exception("control update failed (%d so far)", self.stats.errors)
             if period is None:
                 if not (self.running or self.estop):
-                    self._stop.wait(idle_s)
+                    self._wait(idle_s)
                 continue
             scheduled += period
             now = time.monotonic()
@@ -561,7 +593,7 @@ class RobotSession:
                 # re-anchor, rather than burst through them.
                 scheduled = now
             # A little late: no wait, the next update runs at once to catch up.
-            while now < scheduled and not self._stop.wait(min(scheduled - now, idle_s)):
+            while now < scheduled and not self._wait(min(scheduled - now, idle_s)):
                 try:
                     self._apply_commands_between_updates()
                 except Exception:  # noqa: BLE001 - as for an update
@@ -570,6 +602,12 @@ class RobotSession:
                 if self.stats.target_hz != paced_hz:
                     break  # a new speed: re-pace now
                 now = time.monotonic()
+
+    def _wait(self, timeout_s: float) -> bool:
+        """Sleep until ``timeout_s`` passed or a command arrived; True when stopping."""
+        self._wake.wait(timeout_s)
+        self._wake.clear()
+        return self._stop.is_set()
 
 
 #: How far behind schedule the loop still catches up by running updates back to back.

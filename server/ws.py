@@ -13,7 +13,6 @@ import asyncio
 import collections
 import json
 import logging
-from typing import Callable
 from urllib.parse import urlsplit
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
@@ -23,7 +22,8 @@ from server.api.deps import COMMAND_TIMEOUT_S, token_ok
 from server.schemas import (
     WsAck, WsCommand, WsError, WsSetCpg, WsSetDamage, WsSetDrive, WsSetGait, WsSetNetwork, WsSetSpeed, WsSimple,
 )
-from server.session import CommandError, RobotSession
+from server.robot_process import RemoteCommand, RobotProcess
+from server.session import CommandError
 
 log = logging.getLogger(__name__)
 router = APIRouter()
@@ -64,7 +64,7 @@ class _Client:
 class Telemetry:
     """Fans the session's frames out to every connected client at ``rate_hz``."""
 
-    def __init__(self, session: RobotSession, rate_hz: float):
+    def __init__(self, session: RobotProcess, rate_hz: float):
         self.session = session
         self.period_s = 1.0 / rate_hz
         self.clients: set[_Client] = set()
@@ -95,7 +95,7 @@ class Telemetry:
                 # Serialised once per update, whatever the number of clients.
                 last = snapshot
                 try:
-                    text = snapshot.frame(self.session.stats.summary()).model_dump_json()
+                    text = snapshot.frame(self.session.loop_summary()).model_dump_json()
                 except Exception:  # noqa: BLE001 - a bad frame is logged, the stream goes on
                     log.exception("could not serialise a telemetry frame")
                     text = None
@@ -118,7 +118,7 @@ def origin_allowed(ws: WebSocket, extra: tuple[str, ...]) -> bool:
     return urlsplit(origin).netloc.lower() == ws.headers.get("host", "").lower()
 
 
-def session_command(session: RobotSession, cmd: WsCommand) -> Callable[[], str]:
+def session_command(session: RobotProcess, cmd: WsCommand) -> RemoteCommand:
     """The session command a WebSocket message asks for (same as its REST twin)."""
     if isinstance(cmd, WsSetCpg):
         return session.cmd_set_cpg(cmd.id, cmd.period, cmd.sets_period, cmd.synchronized)
@@ -150,7 +150,7 @@ def _peek(text: str, key: str):
     return value if isinstance(value, (str, int)) and not isinstance(value, bool) else None
 
 
-async def _handle(ws_text: str, session: RobotSession, authorized: bool) -> WsAck | WsError:
+async def _handle(ws_text: str, session: RobotProcess, authorized: bool) -> WsAck | WsError:
     try:
         cmd = _commands.validate_json(ws_text)
     except ValidationError as e:
@@ -183,7 +183,7 @@ async def telemetry_socket(ws: WebSocket, token: str | None = None) -> None:
         await ws.close(code=1008, reason="origin not allowed")
         return
     authorized = token_ok(settings.token, token)
-    session: RobotSession = app.state.session
+    session: RobotProcess = app.state.session
     telemetry: Telemetry = app.state.telemetry
     await ws.accept()
     client = _Client()

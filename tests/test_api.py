@@ -207,9 +207,11 @@ def test_a_recording_stops_by_itself_after_its_duration(client):
     assert client.post("/api/recordings", json={"max_duration_s": -1}).status_code == 422
 
 
-def test_an_update_that_raises_is_logged_and_the_loop_goes_on(client):
-    session = client.app.state.session
-    client.post("/api/start")
+def test_an_update_that_raises_is_logged_and_the_loop_goes_on(tmp_path):
+    # On the session itself: the server's runs in the robot process, out of a test's reach.
+    from server.session import RobotSession
+
+    session = RobotSession(Settings(data_dir=tmp_path, viser_port=None, speed=4.0))
     apply = session.robot.apply
     calls = {"n": 0}
 
@@ -219,16 +221,17 @@ def test_an_update_that_raises_is_logged_and_the_loop_goes_on(client):
             raise RuntimeError("injected fault")
         return apply(commands)
 
-    errors = state(client)["loop"]["errors"]
     session.robot.apply = flaky_apply
+    session.start_loop()
     try:
-        s = wait_for(lambda: state(client), lambda s: calls["n"] > 5)
+        session.submit(session.cmd_start()).result(10)
+        wait_for(lambda: calls["n"], lambda n: n > 5)
+        assert session.loop_summary()["errors"] == 1
+        step = session.latest.step
+        assert wait_for(lambda: session.latest.step, lambda s: s > step + 5) > step + 5
+        assert session.loop_alive
     finally:
-        session.robot.apply = apply
-    assert s["loop"]["errors"] == errors + 1
-    step = s["step"]
-    assert wait_for(lambda: state(client), lambda s: s["step"] > step + 5)["step"] > step + 5
-    assert client.get("/api/health").json()["status"] == "ok"
+        session.stop_loop()
 
 
 def test_lifespan_stops_every_thread_and_port_it_started(tmp_path):
@@ -244,8 +247,11 @@ def test_lifespan_stops_every_thread_and_port_it_started(tmp_path):
         assert c.get("/api/config").json()["viser_port"] == viser_port
         assert c.post("/api/start").status_code == 200
         started = set(threading.enumerate()) - before
-        assert {"robot-loop", "recorder", "experiments", "viser-scene"} <= {t.name for t in started}
+        assert {"robot-link", "recorder", "experiments", "viser-scene"} <= {t.name for t in started}
+        robot = c.app.state.session._process
+        assert robot.is_alive()
     leftover = wait_for(lambda: [t for t in started if t.is_alive()], lambda alive: not alive)
     assert not leftover, [t.name for t in leftover]
+    assert not robot.is_alive() and robot.exitcode == 0
     with socket.socket() as s:
         s.bind(("127.0.0.1", viser_port))

@@ -10,6 +10,8 @@ import httpx
 import pytest
 from live_server import LiveServer, wait_for
 
+from server.robot_process import PROCESS_NAME
+
 #: Short walks so a job takes seconds: the API is under test here, not the search.
 SHORT_WALKS = {"distance_m": 0.2, "settle_s": 0.5, "warmup_updates": 300}
 
@@ -29,7 +31,8 @@ def job_processes(server_pid: int) -> list[int]:
         for child in children.get(todo.pop(), []):
             todo.append(child)
             try:
-                if b"spawn_main" in Path(f"/proc/{child}/cmdline").read_bytes():
+                if (b"spawn_main" in Path(f"/proc/{child}/cmdline").read_bytes()
+                        and Path(f"/proc/{child}/comm").read_text().strip() != PROCESS_NAME):  # not the robot
                     found.append(child)
             except OSError:
                 pass

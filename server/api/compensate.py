@@ -26,7 +26,8 @@ from fastapi import APIRouter, Depends, FastAPI, HTTPException, Request
 from server.api.deps import COMMAND_TIMEOUT_S, MUTATION_RESPONSES, get_session, require_token, run_command
 from server.jobs import JobProcess, JobQueue
 from server.schemas import CompensateCreate, CompensationCreated, CompensationInfo, JobStatus
-from server.session import CommandError, RobotSession
+from server.robot_process import RemoteCommand, RobotProcess
+from server.session import CommandError
 
 if TYPE_CHECKING:
     from server.experiments import TrialSettings
@@ -68,23 +69,19 @@ def _compensation_work(request: dict, workers: int, cancel, report: Callable[[An
     return result.to_dict()
 
 
-def apply_command(session: RobotSession, best: dict) -> Callable[[], str]:
+def apply_command(session: RobotProcess, best: dict) -> RemoteCommand:
     """One loop command: the network regrouped to the setting's CPGs, then every CPG's
     period and every client's M-neuron (amosii.md §5), all between the same two updates."""
     periods, synchronized = best["periods"], best["synchronized"]
-    steps = [session.cmd_set_network(len(periods))]
-    steps += [session.cmd_set_cpg(i, p, True, s if i > 0 else None) for i, (p, s) in enumerate(zip(periods, synchronized))]
-
-    def run() -> str:
-        return "; ".join(step() for step in steps)
-
-    return run
+    return session.cmd_sequence(
+        session.cmd_set_network(len(periods)),
+        *(session.cmd_set_cpg(i, p, True, s if i > 0 else None) for i, (p, s) in enumerate(zip(periods, synchronized))))
 
 
 class CompensationRunner:
     """In-memory job records, worked through one at a time by a JobQueue."""
 
-    def __init__(self, session: RobotSession, workers: int):
+    def __init__(self, session: RobotProcess, workers: int):
         self.session = session
         self.workers = workers
         self._jobs: dict[str, dict[str, Any]] = {}
@@ -231,7 +228,7 @@ def _settings_error(error: ValueError) -> HTTPException:
 @router.post("", status_code=202, response_model=CompensationCreated, dependencies=[Depends(require_token)],
              responses={**MUTATION_RESPONSES, 409: {"description": "no damage to compensate, or too many jobs pending"}})
 def create(body: CompensateCreate, runner: CompensationRunner = Depends(_runner),
-           session: RobotSession = Depends(get_session)) -> CompensationCreated:
+           session: RobotProcess = Depends(get_session)) -> CompensationCreated:
     """Start a search for CPG settings that walk the damaged robot straight; returns its id at once."""
     from server.compensation.space import PERIODS
 
@@ -282,7 +279,7 @@ def cancel(job_id: str, runner: CompensationRunner = Depends(_runner)) -> Compen
              responses={**MUTATION_RESPONSES, 404: {"description": "no such job"},
                         409: {"description": "the job has no result (yet)"}})
 async def apply(job_id: str, runner: CompensationRunner = Depends(_runner),
-                session: RobotSession = Depends(get_session)) -> CompensationInfo:
+                session: RobotProcess = Depends(get_session)) -> CompensationInfo:
     """Apply the job's best setting to the live robot: network, periods, M-neurons."""
     job = _job(runner, job_id)
     if job["result"] is None or job["best"] is None:

@@ -1,15 +1,18 @@
-"""Shared dependencies of the routers: the session, the token check, running a command."""
+"""Shared dependencies of the routers: the session, the token check, running a command.
+
+Every dependency is ``async``: FastAPI would run a plain ``def`` in its thread pool, and
+a command (the e-stop too) would wait for a free thread before it is even sent."""
 
 from __future__ import annotations
 
 import asyncio
 import secrets
-from typing import Callable
 
 from fastapi import Depends, HTTPException, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
-from server.session import CommandError, RobotSession
+from server.robot_process import RemoteCommand, RobotProcess
+from server.session import CommandError
 
 #: How long a request waits for the loop thread to apply its command.
 COMMAND_TIMEOUT_S = 5.0
@@ -20,7 +23,7 @@ MUTATION_RESPONSES = {401: {"description": "the server has a token and the reque
 _bearer = HTTPBearer(auto_error=False, description="The server's --token, when it has one.")
 
 
-def get_session(request: Request) -> RobotSession:
+async def get_session(request: Request) -> RobotProcess:
     return request.app.state.session
 
 
@@ -31,7 +34,7 @@ def token_ok(expected: str | None, given: str | None) -> bool:
     return given is not None and secrets.compare_digest(given.encode(), expected.encode())
 
 
-def require_token(request: Request, credentials: HTTPAuthorizationCredentials | None = Depends(_bearer)) -> None:
+async def require_token(request: Request, credentials: HTTPAuthorizationCredentials | None = Depends(_bearer)) -> None:
     """Every mutation needs ``Authorization: Bearer <token>`` when the server has a token."""
     expected = request.app.state.settings.token
     if not token_ok(expected, credentials.credentials if credentials else None):
@@ -39,8 +42,8 @@ def require_token(request: Request, credentials: HTTPAuthorizationCredentials | 
                             headers={"WWW-Authenticate": "Bearer"})
 
 
-async def run_command(session: RobotSession, command: Callable[[], str]) -> str:
-    """Queue a command for the loop thread and wait for its outcome; refusals become 4xx."""
+async def run_command(session: RobotProcess, command: RemoteCommand) -> str:
+    """Send a command to the loop and wait for its outcome; refusals become 4xx."""
     future = session.submit(command)
     try:
         return await asyncio.wait_for(asyncio.wrap_future(future), COMMAND_TIMEOUT_S)

@@ -8,7 +8,7 @@ from fastapi import APIRouter, Depends, Request
 
 from server.api.deps import get_session
 from server.schemas import Config, Health, State, Trajectory
-from server.session import RobotSession
+from server.robot_process import RobotProcess
 
 router = APIRouter(prefix="/api", tags=["state"])
 
@@ -21,25 +21,23 @@ def _version() -> str:
 
 
 @router.get("/health", response_model=Health, response_model_exclude_none=True)
-async def health(session: RobotSession = Depends(get_session)) -> Health:
-    link_status = getattr(session.robot, "link_status", None)  # optional: only a backend with a link has it
-    link = None if link_status is None else link_status()
+async def health(session: RobotProcess = Depends(get_session)) -> Health:
+    link = session.link_status()  # only a backend with a link has one
     # The link's own view is current even when no update runs; else the last update's.
     connected = bool(link["connected"]) if link is not None else session.latest.connected
     return Health(status="ok" if session.loop_alive and connected else "degraded",
-                  backend=session.robot.name, connected=connected, link=link)
+                  backend=session.robot_name, connected=connected, link=link)
 
 
 @router.get("/state", response_model=State)
-async def state(session: RobotSession = Depends(get_session)) -> State:
-    return session.latest.state(session.robot.name, session.stats.summary())
+async def state(session: RobotProcess = Depends(get_session)) -> State:
+    return session.latest.state(session.robot_name, session.loop_summary())
 
 
 @router.get("/trajectory", response_model=Trajectory)
-async def trajectory(session: RobotSession = Depends(get_session)) -> Trajectory:
+async def trajectory(session: RobotProcess = Depends(get_session)) -> Trajectory:
     """The path since the last reset: the whole walk, evenly thinned (session.PathTrace)."""
-    path, step = session.path, session.latest.step
-    every, points = path.every_updates, list(path.points)
+    every, points, step = session.trajectory()
     return Trajectory(points=[[round(x, 4), round(y, 4)] for x, y in points], every_updates=every, step=step)
 
 
