@@ -10,6 +10,7 @@ import numpy as np
 
 from controller import GAIT_NAMES, LocomotionController
 from controller.analysis import swing_diagram
+from server.palette import PALETTE, STANCE
 from server.plotting import plt, save_figure
 
 #: Leg rows top to bottom with the paper's names (R1 = RF ... L3 = LH).
@@ -27,7 +28,7 @@ def gait_figure(path: Path, window_updates: int = 360) -> Path:
         stance = ~swing_diagram(ctrl, window_updates)
         for row, (name, leg) in enumerate(PAPER_LEG_ROWS):
             runs = _runs(stance[:, leg])
-            ax.broken_barh(runs, (row - 0.4, 0.8), color="#1f4e9c")
+            ax.broken_barh(runs, (row - 0.4, 0.8), color=STANCE)
         ax.set_yticks(range(6), [name for name, _ in PAPER_LEG_ROWS])
         ax.set_ylim(5.6, -0.6)
         ax.set_title(f"P = {period}: {GAIT_NAMES[period].replace('_', ' ')}  (cycle {period * (2 * period + 1)} updates)", fontsize=10, loc="left")
@@ -64,8 +65,8 @@ def cpg_figure(path: Path, window_updates: int = 60) -> Path:
         for t in range(window_updates):
             ctrl.step()
             x1[t] = ctrl.modules[0].cpg.o1, ctrl.modules[1].cpg.o1
-        ax.plot(x1[:, 0], "-o", ms=3, color="#c0392b", label="master x1 (P = 4)")
-        ax.plot(x1[:, 1], "--s", ms=3, color="#2471a3", label="client x1" + (" (synchronized)" if synchronized else " (P = 5)"))
+        ax.plot(x1[:, 0], "-o", ms=3, color=PALETTE[0], label="master x1 (P = 4)")
+        ax.plot(x1[:, 1], "--s", ms=3, color=PALETTE[1], label="client x1" + (" (synchronized)" if synchronized else " (P = 5)"))
         ax.set_ylabel("x1")
         ax.set_ylim(-0.05, 1.1)
         ax.set_title(title, fontsize=10, loc="left")

@@ -58,8 +58,8 @@ def test_compensate_button_searches_shows_the_walks_applies_and_cancels(browser,
     expect(status).to_contain_text(re.compile("queued|running"))
     expect(status).to_contain_text("done", timeout=60_000)
     expect(page.locator("#comp-progress")).to_have_attribute("value", "100")
-    expect(page.locator("#comp-best")).to_contain_text(re.compile(r"best: \d/"))
-    expect(page.locator("#comp-walks")).to_contain_text("uncompensated (4/s/s)")
+    expect(page.locator("#comp-best")).to_contain_text(re.compile(r"best: front \d · middle (synced|\d) · hind (synced|\d)"))
+    expect(page.locator("#comp-walks")).to_contain_text("uncompensated (front 4 · middle synced · hind synced)")
     expect(page.locator("#comp-trajectory")).to_be_visible()
     colours = canvas_colours(page, "#comp-trajectory")
     assert colours["red"] > 20 and colours["green"] > 20, colours
@@ -76,7 +76,7 @@ def test_compensate_button_searches_shows_the_walks_applies_and_cancels(browser,
     # A long search, cancelled from the page.
     page.evaluate(f"window.dashboard.compensate.search = {json.dumps({**SHORT_SEARCH, 'budget': 200})}")
     start.click()
-    expect(status).to_contain_text(re.compile(r"running · [1-9]\d*/200 trials"), timeout=30_000)
+    expect(status).to_contain_text(re.compile(r"running · [1-9]\d* of 200 walks"), timeout=30_000)
     page.get_by_role("button", name="Cancel").click()
     expect(status).to_contain_text("cancelled", timeout=30_000)
     expect(page.get_by_role("button", name="Cancel")).to_be_hidden()

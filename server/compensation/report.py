@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from server.palette import AFTER, BEFORE
 from server.plotting import plt, save_figure
 
 
@@ -15,7 +16,7 @@ def trajectory_figure(result, path: Path) -> Path:
     data = result.to_dict()
     fig, ax = plt.subplots(figsize=(7, 4.5))
     ax.axhline(0.0, color="0.6", lw=1, ls="--", label="straight line")
-    for key, colour in (("before", "#c0392b"), ("after", "#1e8449")):
+    for key, colour in (("before", BEFORE), ("after", AFTER)):
         walk = data[key]
         if not walk:
             continue

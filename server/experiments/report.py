@@ -7,6 +7,7 @@ import csv
 import json
 from pathlib import Path
 
+from server.palette import PALETTE
 from server.plotting import plt, save_figure
 
 CSV_FIELDS = (
@@ -46,7 +47,7 @@ def write_csv(result, path: Path) -> None:
 def plot_trajectories(result, path: Path) -> None:
     """Paths in the tape frame, one colour per condition (paper Fig. 10)."""
     fig, ax = plt.subplots(figsize=(7, 5))
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colours = PALETTE
     for i, label in enumerate(result.summary):
         for row in (r for r in result.trials if r["condition"] == label):
             xy = list(zip(*row["path"])) if row["path"] else ([], [])
@@ -73,7 +74,7 @@ def plot_deviation_bars(result, path: Path) -> None:
         s = result.summary[label]
         rows = [r for r in result.trials if r["condition"] == label]
         if s["arrived"]:
-            ax.bar(i, 100 * s["abs_deviation_mean_m"], color=("tab:red", "tab:blue", "tab:green")[i % 3], alpha=0.7)
+            ax.bar(i, 100 * s["abs_deviation_mean_m"], color=PALETTE[i % len(PALETTE)], alpha=0.7)
             ax.text(i, 100 * s["abs_deviation_mean_m"], f"{100 * s['abs_deviation_mean_m']:.1f}", ha="center", va="bottom")
             dots = [100 * abs(r["lateral_deviation_m"]) for r in rows if r["arrived"]]
             ax.plot([i] * len(dots), dots, "k.", ms=5)
@@ -91,8 +92,10 @@ def plot_speeds(result, path: Path) -> None:
     labels = list(result.summary)
     means = [100 * result.summary[label]["speed_mean_m_s"] for label in labels]
     sds = [100 * (result.summary[label]["speed_std_m_s"] or 0.0) for label in labels]
-    ax.bar(range(len(labels)), means, yerr=sds, color="tab:red", alpha=0.8, capsize=4)
+    ax.bar(range(len(labels)), means, yerr=sds, color=[PALETTE[i % len(PALETTE)] for i in range(len(labels))],
+           alpha=0.8, capsize=4)
     ax.set_xticks(range(len(labels)), labels)
+    ax.set_xlabel("gait (CPG period)")
     ax.set_ylabel("speed (cm/s)")
     ax.set_title(f"{result.name}: walking speed per gait")
     save_figure(fig, path, dpi=120)

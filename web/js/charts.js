@@ -2,6 +2,8 @@
 // straight reference line (Fig. 10), bar charts of lateral deviation with the trials as dots
 // (Figs. 12, 13), and the stance/swing gait diagram (Fig. 4).
 
+import { STANCE } from "./palette.js";
+
 const FONT = "11px system-ui, sans-serif";
 const AXIS = "#6a7483";
 const GRID = "#e6eaf0";
@@ -39,7 +41,8 @@ export function drawTrajectories(canvas, traces, {
   current = null, referenceLengthM = 2.0, xLabel = "x (m, forward at reset)", yLabel = "y (m, left)", note = "",
 } = {}) {
   const { ctx, w, h } = setupCanvas(canvas);
-  const pad = { l: 44, r: 12, t: 10, b: 30 };
+  // r and t leave room for the heading arrow (11 px) at the edge of the data.
+  const pad = { l: 44, r: 22, t: 16, b: 30 };
   let xmin = -0.1, xmax = referenceLengthM, ymin = -0.3, ymax = 0.3;
   for (const tr of traces) for (const [x, y] of tr.points) {
     xmin = Math.min(xmin, x); xmax = Math.max(xmax, x); ymin = Math.min(ymin, y); ymax = Math.max(ymax, y);
@@ -153,7 +156,7 @@ export function drawBars(canvas, groups, { yLabel = "lateral deviation (cm)" } =
 // rows: [{label, stance: [true | false | null | undefined]}], one column per controller
 // update, newest right. Stance filled as in the paper's Fig. 4, swing white, null (not
 // measured by this backend) grey, undefined (before the page's first frame) left empty.
-const GAIT_FILL = { true: "#3b6fd8", null: "#c3cad4" };
+const GAIT_FILL = { true: STANCE, null: "#c3cad4" };
 export function drawGaitDiagram(canvas, rows, columns) {
   const { ctx, w, h } = setupCanvas(canvas);
   const pad = { l: 34, r: 8, t: 4, b: 22 };
@@ -179,7 +182,7 @@ export function drawGaitDiagram(canvas, rows, columns) {
   ctx.fillStyle = AXIS; ctx.textAlign = "right"; ctx.textBaseline = "top";
   ctx.fillText(pw > 360 ? `last ${columns} controller updates → now` : `${columns} updates → now`, pad.l + pw, pad.t + ph + 5);
   ctx.textAlign = "left";
-  ctx.fillStyle = "#3b6fd8"; ctx.fillRect(pad.l, pad.t + ph + 7, 10, 8);
+  ctx.fillStyle = STANCE; ctx.fillRect(pad.l, pad.t + ph + 7, 10, 8);
   ctx.fillStyle = AXIS; ctx.fillText("stance", pad.l + 13, pad.t + ph + 5);
   ctx.strokeStyle = AXIS; ctx.strokeRect(pad.l + 60, pad.t + ph + 7, 10, 8);
   ctx.fillText("swing", pad.l + 73, pad.t + ph + 5);

@@ -4,7 +4,8 @@
 // the compensated walk against the straight line.
 
 import { drawTrajectories } from "./charts.js";
-import { legDamage, LEGS } from "./model.js";
+import { AFTER, BEFORE } from "./palette.js";
+import { legDamage, LEGS, settingLabel } from "./model.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -82,7 +83,7 @@ export class CompensatePanel {
     if (job) {
       this.job = job;
       this.show();
-      this.app.toast(`applied ${job.best.label}`);
+      this.app.toast(`applied ${settingLabel(job.best)}`);
     }
   }
 
@@ -93,11 +94,14 @@ export class CompensatePanel {
     const active = ACTIVE.has(job.status);
     const progress = $("comp-progress");
     progress.value = Math.round(100 * job.progress);
-    const trials = job.trials_total ? ` · ${job.trials_done}/${job.trials_total} trials` : "";
+    // Searches stop when their budget of walks is spent or nothing better is left to try,
+    // often before trials_total (the budget): say what was run.
+    const trials = !job.trials_total ? "" : active ? ` · ${job.trials_done} of ${job.trials_total} walks`
+      : ` · ${job.trials_done} walks run (budget ${job.trials_total})`;
     $("comp-status").textContent = `${job.status}${trials}${job.error ? ` · ${job.error.split("\n").filter(Boolean).pop()}` : ""}`;
     const best = job.best;
     $("comp-best").textContent = best
-      ? `best${active ? " so far" : ""}: ${best.label} (periods ${best.periods.join("/")}${typeof best.cost === "number" ? `, cost ${best.cost.toFixed(3)}` : ""})`
+      ? `best${active ? " so far" : ""}: ${settingLabel(best)}${typeof best.cost === "number" ? ` (cost ${best.cost.toFixed(3)})` : ""}`
       : active ? "no full-length walk yet" : "";
     this.cancel.hidden = !active;
     this.apply.disabled = !(job.result && best);
@@ -113,11 +117,11 @@ export class CompensatePanel {
     walks.hidden = this.canvas.hidden;
     if (this.canvas.hidden) return;
     const { before, after } = result;
-    walks.textContent = `lateral deviation uncompensated (${before.setting.label}) ${centimetres(before)}, `
-      + `compensated (${after.setting.label}) ${centimetres(after)}`;
+    walks.textContent = `lateral deviation uncompensated (${settingLabel(before.setting)}) ${centimetres(before)}, `
+      + `compensated (${settingLabel(after.setting)}) ${centimetres(after)}`;
     drawTrajectories(this.canvas, [
-      { points: before.path, colour: "#dc2626", label: `uncompensated ${before.setting.label}` },
-      { points: after.path, colour: "#16a34a", label: `compensated ${after.setting.label}` },
+      { points: before.path, colour: BEFORE, label: `uncompensated ${settingLabel(before.setting)}` },
+      { points: after.path, colour: AFTER, label: `compensated ${settingLabel(after.setting)}` },
     ], {
       referenceLengthM: this.job.request.settings.distance_m || 2.0,
       xLabel: "along the straight line (m)", yLabel: "lateral (m, left +)",

@@ -4,6 +4,7 @@
 // so this view lists runs from before a restart too.
 
 import { drawBars, drawTrajectories } from "./charts.js";
+import { PALETTE } from "./palette.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -15,7 +16,6 @@ const EXPERIMENTS = {
   gaits: "Fig. 4: healthy robot, all CPGs synchronized; speed and straightness per gait (P = 4, 5, 6, 8, 9).",
   custom: "One condition from your settings: n_cpgs, periods (null = chaos), synchronized (one per client), damage {leg: mode}, distance_m, max_time_s, drive. Prefilled with the live robot's settings.",
 };
-const SCENARIO_COLOURS = ["#dc2626", "#2563eb", "#16a34a", "#a24bd1", "#d4a017", "#1aa3c0", "#6a7483"];
 const POLL_MS = 1000;
 
 function fmtTime(unix) {
@@ -192,7 +192,7 @@ export class ExperimentsView {
       return;
     }
     const conditions = groupTrials(job.result.trials || []);
-    const colour = (i) => SCENARIO_COLOURS[i % SCENARIO_COLOURS.length];
+    const colour = (i) => PALETTE[i % PALETTE.length];
     const charts = document.createElement("div");
     charts.className = "charts";
     box.append(charts);

@@ -46,6 +46,13 @@ export class FrameHistory {
     this.path = points;
   }
 
+  // A copy that later frames do not change (frozen plots).
+  copy() {
+    const h = new FrameHistory();
+    for (const k of ["step", "x1", "motors", "swing", "contacts", "path"]) h[k] = this[k].slice();
+    return h;
+  }
+
   // Index of the first sample within the last `steps` controller updates.
   firstIndexWithin(steps) {
     const n = this.step.length;

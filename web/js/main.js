@@ -12,6 +12,7 @@ import { ExperimentsView } from "./experiments.js";
 import { CompensatePanel } from "./compensate.js";
 import { View3dPanel } from "./view3d.js";
 import { Replay } from "./replay.js";
+import { Shortcuts } from "./shortcuts.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -50,11 +51,13 @@ app.compensate = new CompensatePanel(app);
 app.replay = new Replay(app);
 // The top bar always shows the live robot; the other panels show app.frame.
 const runControls = new RunControls(app);
+app.runControls = runControls;
 const framePanels = [new CpgPanel(app), new LegsPanel(app), app.plots, app.compensate];
 const panels = [runControls, ...framePanels];
 app.renderFrame = () => { for (const p of framePanels) p.render(app.frame); };
 const experiments = new ExperimentsView(app);
 const view3d = new View3dPanel(app);
+new Shortcuts(app);
 
 function showConnection() {
   const el = $("connection");

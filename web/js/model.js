@@ -1,5 +1,7 @@
 // Names shared by the panels. Leg and motor order follow controller/layout.py (amosii.md §6).
 
+import { PALETTE } from "./palette.js";
+
 export const LEGS = ["RF", "RM", "RH", "LF", "LM", "LH"];
 export const LEG_TITLES = {
   RF: "right front", RM: "right middle", RH: "right hind",
@@ -13,6 +15,9 @@ export function legMotorIndices(leg) {
   const i = LEGS.indexOf(leg);
   return { TC: i, CTr: 6 + i, FTi: 12 + i };
 }
+
+// One colour per CPG, from the palette the server's figures use too.
+export const CPG_COLOURS = PALETTE.slice(0, 6);
 
 // amosii.md §1/§4: the five stabilised periods and the gaits they give; null = no control.
 export const GAITS = [
@@ -36,7 +41,19 @@ export const DAMAGE_MODES = {
   unpowered: "unpowered",
 };
 
-export const CPG_COLOURS = ["#2563eb", "#e4572e", "#17a673", "#a24bd1", "#d4a017", "#1aa3c0"];
+// v.toFixed(digits) without a negative zero: -0.001 to 2 digits is "0.00", not "−0.00".
+export function fixed(v, digits) {
+  const text = v.toFixed(digits);
+  return Number(text) === 0 ? (0).toFixed(digits) : text;
+}
+
+// A CPG setting in words: "front 4 · middle synced · hind 8" (3 CPGs; per leg for 6, the
+// period alone for 1). setting: {periods, synchronized} (synchronized[0], the master's, unused).
+export function settingLabel(setting) {
+  const n = setting.periods.length;
+  const names = n === 3 ? ["front", "middle", "hind"] : n === 6 ? LEGS : ["all legs"];
+  return setting.periods.map((p, i) => `${names[i]} ${i && setting.synchronized[i] ? "synced" : p ?? "chaos"}`).join(" · ");
+}
 
 // Legs of each CPG in the groupings of amosii.md §5: 1 CPG all legs; 3 CPGs front, middle,
 // hind pair (CPG1 = master = front); 6 CPGs one per leg in LEGS order (master = RF).

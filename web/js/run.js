@@ -6,10 +6,17 @@ const $ = (id) => document.getElementById(id);
 
 const SPEEDS = [0.25, 0.5, 1, 2, 4];
 
-function isTextEntry(el) {
+export function isTextEntry(el) {
   if (!el) return false;
   if (el.tagName === "SELECT" || el.tagName === "TEXTAREA") return true;
   return el.tagName === "INPUT" && !["button", "submit", "checkbox", "radio"].includes(el.type);
+}
+
+// The loop's jitter (p99) against its period: amber over 10 %, red over 50 % (unpaced: no period).
+export function jitterLevel(loop) {
+  if (!loop.target_hz) return "ok";
+  const share = loop.jitter_ms_p99 / (1000 / loop.target_hz);
+  return share > 0.5 ? "bad" : share > 0.1 ? "warn" : "ok";
 }
 
 export class RunControls {
@@ -87,7 +94,9 @@ export class RunControls {
   render(f) {
     const p = this.app.pending;
     if (!p.isHeld("running")) {
-      this.start.disabled = !!f.running;
+      // A latched e-stop refuses Start: say so on the button instead of in a refusal.
+      this.start.disabled = !!f.running || !!f.estop;
+      this.start.title = f.estop ? "Clear the e-stop first" : "Start walking";
       this.pause.disabled = !f.running;
     }
     if (!p.isHeld("estop")) {
@@ -100,7 +109,10 @@ export class RunControls {
     const loop = f.loop;
     if (loop) {
       const target = loop.target_hz === null ? "unpaced" : `${loop.target_hz.toFixed(0)} Hz`;
-      $("clock-loop").textContent = `loop ${loop.rate_hz.toFixed(1)} Hz / ${target} · jitter p99 ${loop.jitter_ms_p99.toFixed(1)} ms`;
+      const el = $("clock-loop");
+      el.textContent = `loop ${loop.rate_hz.toFixed(1)} Hz / ${target} · jitter p99 ${loop.jitter_ms_p99.toFixed(1)} ms`;
+      el.dataset.level = jitterLevel(loop);
+      el.title = el.dataset.level === "ok" ? "" : `the loop's timing jitter (p99) is over ${el.dataset.level === "bad" ? "half" : "a tenth"} of its period`;
     }
   }
 }
