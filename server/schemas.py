@@ -446,6 +446,8 @@ class RecordingInfo(BaseModel):
     """Unix time, s."""
     rows: int
     """Rows committed to disk."""
+    dropped: int = 0
+    """Updates not recorded because the writer was behind (server.storage.Recorder)."""
     csv_url: str
 
 

@@ -1,12 +1,18 @@
 """Persistence of experiments and recordings: one SQLite database in the data directory.
 
 WAL journal, and every change is committed before the API reports it, so a crash loses
-nothing already reported as saved (issue 4). Recordings keep their telemetry rows in the
-same database; ``rows`` counts only committed rows.
+nothing already reported as saved. Recordings keep their telemetry rows in the same
+database, written in batches: a batch's rows and the counts that include them are one
+transaction, so ``rows`` counts exactly the rows stored, after a crash too.
+
+One connection writes, behind a lock; every reading thread has a connection of its own,
+and WAL lets it read the last commit while the writer works, so no read waits for a write.
 """
 
 from __future__ import annotations
 
+import collections
+import contextlib
 import json
 import queue
 import sqlite3
@@ -26,7 +32,7 @@ CREATE TABLE IF NOT EXISTS experiments (
 );
 CREATE TABLE IF NOT EXISTS recordings (
     id TEXT PRIMARY KEY, name TEXT, created REAL NOT NULL, active INTEGER NOT NULL,
-    header TEXT NOT NULL, rows INTEGER NOT NULL DEFAULT 0
+    header TEXT NOT NULL, rows INTEGER NOT NULL DEFAULT 0, dropped INTEGER NOT NULL DEFAULT 0
 );
 CREATE TABLE IF NOT EXISTS recording_rows (
     recording_id TEXT NOT NULL, seq INTEGER NOT NULL, line TEXT NOT NULL,
@@ -40,36 +46,65 @@ def new_id() -> str:
 
 
 class Storage:
-    """Thread-safe access to the database (one connection behind a lock)."""
+    """Thread-safe access to the database: one writing connection behind a lock, one
+    reading connection per thread."""
 
     def __init__(self, data_dir: Path):
         data_dir.mkdir(parents=True, exist_ok=True)
         self.data_dir = data_dir
-        self._db = sqlite3.connect(data_dir / "hexapod.sqlite3", check_same_thread=False, isolation_level=None)
+        self.path = data_dir / "hexapod.sqlite3"
+        # Autocommit; a change of several statements is one explicit transaction (_transaction).
+        self._db = sqlite3.connect(self.path, check_same_thread=False, isolation_level=None)
         self._db.row_factory = sqlite3.Row
         self._lock = threading.Lock()
+        self._readers = threading.local()
+        self._reader_connections: list[sqlite3.Connection] = []
         with self._lock:
             self._db.execute("PRAGMA journal_mode=WAL")
             # FULL: a commit is on disk before we report it.
             self._db.execute("PRAGMA synchronous=FULL")
             self._db.executescript(_SCHEMA)
+            columns = {r["name"] for r in self._db.execute("PRAGMA table_info(recordings)")}
+            if "dropped" not in columns:  # a database of an earlier version
+                self._db.execute("ALTER TABLE recordings ADD COLUMN dropped INTEGER NOT NULL DEFAULT 0")
         self._mark_interrupted()
 
     def close(self) -> None:
         with self._lock:
+            for reader in self._reader_connections:
+                reader.close()
             self._db.close()
+
+    @contextlib.contextmanager
+    def _transaction(self) -> Iterator[sqlite3.Connection]:
+        """The writing connection, all its statements committed together (or none)."""
+        with self._lock:
+            self._db.execute("BEGIN IMMEDIATE")
+            try:
+                yield self._db
+            except BaseException:
+                self._db.execute("ROLLBACK")
+                raise
+            self._db.execute("COMMIT")
 
     def _write(self, sql: str, params: tuple = ()) -> None:
         with self._lock:
             self._db.execute(sql, params)
 
     def _read(self, sql: str, params: tuple = ()) -> list[sqlite3.Row]:
-        with self._lock:
-            return self._db.execute(sql, params).fetchall()
+        reader = getattr(self._readers, "db", None)
+        if reader is None:
+            reader = sqlite3.connect(f"file:{self.path}?mode=ro", uri=True, check_same_thread=False,
+                                     isolation_level=None)
+            reader.row_factory = sqlite3.Row
+            self._readers.db = reader
+            with self._lock:
+                self._reader_connections.append(reader)
+        return reader.execute(sql, params).fetchall()
 
     def _mark_interrupted(self) -> None:
         """Jobs and recordings that were live when the previous server stopped."""
-        with self._lock, self._db:
+        with self._transaction():
             self._db.execute(
                 "UPDATE experiments SET status=?, error=?, finished=? WHERE status IN (?, ?)",
                 (JobStatus.INTERRUPTED.value, "the server stopped while this job ran", time.time(),
@@ -120,26 +155,33 @@ class Storage:
                     (rec_id, name, time.time(), header))
         return rec_id
 
-    def append_rows(self, batches: dict[str, list[str]]) -> None:
-        """Commit rows of several recordings in one transaction, counts included."""
-        with self._lock, self._db:
+    def append_rows(self, batches: dict[str, list[str]], dropped: dict[str, int] | None = None) -> None:
+        """Commit rows of several recordings in one transaction, their counts and the counts
+        of rows they lost (``dropped``) included."""
+        with self._transaction() as db:
             for rec_id, lines in batches.items():
-                (start,) = self._db.execute("SELECT rows FROM recordings WHERE id=?", (rec_id,)).fetchone()
-                self._db.executemany(
+                (start,) = db.execute("SELECT rows FROM recordings WHERE id=?", (rec_id,)).fetchone()
+                db.executemany(
                     "INSERT INTO recording_rows (recording_id, seq, line) VALUES (?, ?, ?)",
                     [(rec_id, start + i, line) for i, line in enumerate(lines)],
                 )
-                self._db.execute("UPDATE recordings SET rows=? WHERE id=?", (start + len(lines), rec_id))
+                db.execute("UPDATE recordings SET rows=? WHERE id=?", (start + len(lines), rec_id))
+            for rec_id, n in (dropped or {}).items():
+                db.execute("UPDATE recordings SET dropped=dropped+? WHERE id=?", (n, rec_id))
+
+    def active_recordings(self) -> int:
+        return self._read("SELECT COUNT(*) FROM recordings WHERE active=1")[0][0]
 
     def stop_recording(self, rec_id: str) -> None:
         self._write("UPDATE recordings SET active=0 WHERE id=?", (rec_id,))
 
     def recording(self, rec_id: str) -> dict[str, Any] | None:
-        rows = self._read("SELECT id, name, created, active, rows FROM recordings WHERE id=?", (rec_id,))
+        rows = self._read("SELECT id, name, created, active, rows, dropped FROM recordings WHERE id=?", (rec_id,))
         return dict(rows[0]) if rows else None
 
     def recordings(self) -> list[dict[str, Any]]:
-        return [dict(r) for r in self._read("SELECT id, name, created, active, rows FROM recordings ORDER BY created")]
+        return [dict(r) for r in self._read(
+            "SELECT id, name, created, active, rows, dropped FROM recordings ORDER BY created")]
 
     def recording_rows(self, rec_id: str, start: int, count: int) -> tuple[list[str], list[str]]:
         """The columns and the committed rows ``start`` .. ``start + count - 1`` of a recording
@@ -211,30 +253,56 @@ def csv_line(s: Any) -> str:
     return ",".join(_cell(v) for v in cells)
 
 
-class Recorder:
-    """Writes the telemetry of every update to the active recordings, off the loop thread.
+class TooManyRecordings(Exception):
+    """``POST /api/recordings`` beyond :attr:`Recorder.max_active` (409)."""
 
-    The loop's tap only appends to a queue; a writer thread formats and commits batches.
+
+class Recorder:
+    """Writes the telemetry of every update to the active recordings, off the loop.
+
+    The session's tap only appends to a bounded queue; a writer thread formats the rows and
+    commits them in batches, every :attr:`FLUSH_S`. If the writer falls behind (a slow disk,
+    a loop at ``--speed max``) the queue does not grow: an update that finds it full is not
+    recorded, and each active recording counts it in ``dropped``. At most
+    :attr:`max_active` recordings run at once.
     """
 
     FLUSH_S = 0.25
+    MAX_QUEUED = 4000
+    """Updates waiting for the writer (at 20 Hz: 200 s; at --speed max about 5 s)."""
+    MAX_ACTIVE = 16
 
-    def __init__(self, storage: Storage):
+    def __init__(self, storage: Storage, max_active: int = MAX_ACTIVE, max_queued: int = MAX_QUEUED):
         self.storage = storage
-        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self.max_active = max_active
+        self.max_queued = max_queued
+        self._rows: collections.deque = collections.deque()
+        self._controls: queue.SimpleQueue = queue.SimpleQueue()
+        self._dropped = 0
+        """Updates not queued since the writer last counted them (tap thread; under _drop_lock)."""
+        self._drop_lock = threading.Lock()
+        self._start_lock = threading.Lock()
         self._active: dict[str, float | None] = {}
         """Recording id -> robot time left (None = until stopped); writer thread only."""
         self._thread = threading.Thread(target=self._run, name="recorder", daemon=True)
         self._thread.start()
 
     def tap(self, snapshot: Any) -> None:
-        """Session tap (loop thread): never blocks; nothing to do while nothing records."""
-        if self._active:
-            self._queue.put(("row", snapshot))
+        """Session tap: never blocks; nothing to do while nothing records."""
+        if not self._active:
+            return
+        if len(self._rows) >= self.max_queued:
+            with self._drop_lock:
+                self._dropped += 1
+            return
+        self._rows.append(snapshot)
 
     def start(self, name: str | None, max_duration_s: float | None) -> str:
-        rec_id = self.storage.create_recording(name, ",".join(csv_header()))
-        self._call("start", (rec_id, max_duration_s))
+        with self._start_lock:
+            if self.storage.active_recordings() >= self.max_active:
+                raise TooManyRecordings(f"{self.max_active} recordings are active; stop one first")
+            rec_id = self.storage.create_recording(name, ",".join(csv_header()))
+            self._call("start", (rec_id, max_duration_s))
         return rec_id
 
     def stop(self, rec_id: str) -> None:
@@ -247,7 +315,7 @@ class Recorder:
 
     def _call(self, kind: str, arg: Any) -> None:
         done = threading.Event()
-        self._queue.put((kind, (arg, done)))
+        self._controls.put((kind, (arg, done)))
         done.wait(10.0)
 
     def _run(self) -> None:
@@ -256,12 +324,13 @@ class Recorder:
         last_flush = time.monotonic()
         while True:
             try:
-                kind, arg = self._queue.get(timeout=self.FLUSH_S)
+                kind, arg = self._controls.get(timeout=self.FLUSH_S)
             except queue.Empty:
                 kind, arg = "tick", None
-            if kind == "row":
-                last_t = self._add_row(arg, last_t, pending)
-            elif kind != "tick":
+            # Every update queued before a control is written before it acts.
+            while self._rows:
+                last_t = self._add_row(self._rows.popleft(), last_t, pending)
+            if kind != "tick":
                 payload, done = arg
                 self._flush(pending)
                 if kind == "start":
@@ -298,6 +367,8 @@ class Recorder:
         return snapshot.t
 
     def _flush(self, pending: dict[str, list[str]]) -> None:
-        if pending:
-            self.storage.append_rows(pending)
+        with self._drop_lock:
+            dropped, self._dropped = self._dropped, 0
+        if pending or dropped:
+            self.storage.append_rows(pending, {rec_id: dropped for rec_id in self._active} if dropped else None)
             pending.clear()

@@ -9,7 +9,7 @@ from fastapi.responses import StreamingResponse
 
 from server.api.deps import MUTATION_RESPONSES, require_token
 from server.schemas import RecordingCreate, RecordingInfo
-from server.storage import Recorder
+from server.storage import Recorder, TooManyRecordings
 
 router = APIRouter(prefix="/api/recordings", tags=["recordings"])
 
@@ -30,11 +30,15 @@ def _get(recorder: Recorder, rec_id: str) -> dict[str, Any]:
 
 
 @router.post("", status_code=201, response_model=RecordingInfo, dependencies=[Depends(require_token)],
-             responses=MUTATION_RESPONSES)
+             responses={**MUTATION_RESPONSES, 409: {"description": "as many recordings active as allowed"}})
 def start(body: RecordingCreate | None = None, recorder: Recorder = Depends(_recorder)) -> RecordingInfo:
     """Start recording every controller update (optionally for ``max_duration_s`` of robot time)."""
     body = body or RecordingCreate()
-    return _info(_get(recorder, recorder.start(body.name, body.max_duration_s)))
+    try:
+        rec_id = recorder.start(body.name, body.max_duration_s)
+    except TooManyRecordings as e:
+        raise HTTPException(409, str(e)) from None
+    return _info(_get(recorder, rec_id))
 
 
 @router.get("", response_model=list[RecordingInfo])
