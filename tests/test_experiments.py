@@ -27,8 +27,12 @@ SHORT = {"distance_m": 0.3, "max_time_s": 8.0, "settle_s": 1.0}
         ({"drive": "up"}, "drive"),
         ({"sim": {"gravity": 1}}, "sim"),
         ({"sim": {"solver_iterations": 2.5}}, "solver_iterations"),
-        ({"sim": {"friction": -1}}, "friction"),
-        ({"sim": {"joint_solver_iterations": "4"}}, "joint_solver_iterations"),
+        ({"sim": {"physics_dt_s": -1}}, "physics_dt_s"),
+        ({"sim": {"friction": 1.0}}, "friction"),
+        ({"physics": {"contact.friction": -1}}, "contact.friction"),
+        ({"physics": {"servo.torque": 2.9}}, "servo.torque"),
+        ({"physics": [1]}, "physics"),
+        ({"engine": "ode"}, "engine"),
         ({"colour": "red"}, "unknown"),
     ],
 )
@@ -60,7 +64,7 @@ def test_experiment_names_and_errors():
 
 
 def test_overrides_are_json_like_and_keep_each_condition():
-    solver = {"solver_iterations": 200, "joint_solver_iterations": 4}
+    solver = {"solver_iterations": 40, "physics_dt_s": 0.001}
     plain, overridden = conditions_for("fig13"), conditions_for("fig13", overrides={"sim": solver, "distance_m": 1.0})
     for label, s in overridden.items():
         assert dict(s.sim) == solver and s.distance_m == 1.0
@@ -106,7 +110,7 @@ def test_cli_runs_an_experiment(tmp_path, capsys):
     assert cli_main(["experiment", "custom", "--out", str(tmp_path), "--settings", "{\"periods\": 3}"]) == 2
 
 
-def test_cli_sim_options_apply_to_every_trial(tmp_path, capsys):
+def test_cli_numerics_and_physics_apply_to_every_trial(tmp_path, capsys):
     def deviation(*extra: str) -> float:
         out = tmp_path / str(len(extra))
         code = cli_main(["experiment", "custom", "--trials", "1", "--workers", "1", "--out", str(out),
@@ -115,9 +119,13 @@ def test_cli_sim_options_apply_to_every_trial(tmp_path, capsys):
         [row] = json.loads((out / "custom_result.json").read_text())["trials"]
         return row["lateral_deviation_m"]
 
-    assert deviation("--sim", json.dumps({"solver_iterations": 10, "joint_solver_iterations": 4})) != deviation()
+    plain = deviation()
+    assert deviation("--sim", json.dumps({"physics_dt_s": 0.001})) != plain
+    assert deviation("--physics", json.dumps({"servo.stiffness_nm_per_rad": 60.0})) != plain
     assert cli_main(["experiment", "fig10", "--out", str(tmp_path), "--sim", "{\"solver_iterations\": 0}"]) == 2
     assert "solver_iterations" in capsys.readouterr().err
+    assert cli_main(["experiment", "fig10", "--out", str(tmp_path), "--physics", "{\"foot.travel_m\": 0}"]) == 2
+    assert "foot.travel_m" in capsys.readouterr().err
 
 
 def test_reduced_fig10_orders_the_curvature():

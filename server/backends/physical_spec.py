@@ -35,9 +35,10 @@ class ServoSpec:
     """
 
     stiffness_nm_per_rad: float = _p(
-        31.8, "N·m/rad",
-        "calibrated: k/b = 10/s, the servo gain the healthy-walk calibration chose (docs/simulation.md, "
-        "'Calibration'); physics.md §2")
+        63.6, "N·m/rad",
+        "calibrated on healthy walking: k/b = 20/s, so an unloaded servo closes an error within one 50 ms "
+        "controller update; softer (31.8) lags enough that feet touch down in 61 % of the commanded swing "
+        "(docs/simulation.md, 'Calibration')")
     torque_cap_nm: float = _p(19.6, "N·m", "amosii.md §7: the original simulator's leg servo limit")
     no_load_speed_rad_s: float = _p(6.16, "rad/s", "amosii.md §7 (0.17 s per 60°, the 2012 servos)")
     armature_kg_m2: float = _p(
@@ -165,3 +166,19 @@ def describe() -> list[dict[str, Any]]:
 
 #: The model every engine runs by default.
 AMOSII = PhysicalSpec()
+
+
+def markdown_table(spec: PhysicalSpec = AMOSII) -> str:
+    """The spec as the markdown table docs/simulation.md carries (a test keeps them equal)."""
+    values = spec.to_dict()
+    lines = ["| parameter | value | unit | source |", "|---|---|---|---|"]
+    for row in describe():
+        lines.append(f"| `{row['name']}` | {values[row['name']]} | {row['unit']} | {row['source']} |")
+    derived = spec.servo.damping_nm_s_per_rad
+    lines.append(f"| `servo.damping_nm_s_per_rad` (derived) | {derived:.4g} | N·m·s/rad | "
+                 "torque cap / no-load speed: the back-EMF damping of a motor stalling at the cap |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    print(markdown_table())

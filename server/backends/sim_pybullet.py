@@ -37,18 +37,13 @@ from server.backends.simulation import (
     Perturbation,
     PerturbationSpec,
     ServoTargets,
-    check_timing,
+    check_solver_iterations,
     foot_sensor_values,
+    resolve_timing,
     servo_arrays,
 )
 
 URDF_PATH = Path(__file__).resolve().parents[2] / "urdf" / "amosii.urdf"
-#: The largest physics step at which the explicit servo is stable with the spec's armature
-#: and converged (docs/simulation.md, "Convergence").
-DEFAULT_PHYSICS_DT_S = 0.002
-#: Constraint solver iterations per step (contacts and joint limits only: the servos and
-#: the foot springs are forces, not constraints). Converged at this (docs/simulation.md).
-DEFAULT_SOLVER_ITERATIONS = 20
 #: Joint axis in the child link's frame, as generated (urdf/generate.py): TC about z,
 #: CTr and FTi about x, the backbone about y. Index into the inertia diagonal.
 _AXIS_BY_PREFIX = {"T": 2, "C": 0, "F": 0, "B": 1}
@@ -61,8 +56,10 @@ class PyBulletRobot:
 
     - ``seed`` (0): seed of the first :meth:`reset`; it only matters with a perturbation.
     - ``control_dt_s`` (0.05): robot time per controller update (20 Hz, amosii.md §10).
-    - ``physics_dt_s`` (0.002): fixed physics step; must divide ``control_dt_s``.
-    - ``solver_iterations`` (20): PyBullet's constraint solver iterations per step.
+    - ``physics_dt_s`` (None): fixed physics step, which must divide ``control_dt_s``; None
+      picks the largest that does up to ``DEFAULT_PHYSICS_DT_S``.
+    - ``solver_iterations`` (None = ``DEFAULT_SOLVER_ITERATIONS``): constraint solver
+      iterations per step.
     - ``physics`` (``AMOSII``): the :class:`PhysicalSpec` to build the robot from.
     - ``perturbation`` (None): a :class:`PerturbationSpec` to draw one per seed, or None.
     - ``gui`` (False): open the PyBullet GUI instead of DIRECT.
@@ -70,6 +67,12 @@ class PyBulletRobot:
 
     name = "sim"
     engine = "pybullet"
+    #: The largest physics step at which the explicit servo is stable with the spec's
+    #: armature, and converged (docs/simulation.md, "Convergence").
+    DEFAULT_PHYSICS_DT_S = 0.002
+    #: Constraint solver iterations per step (contacts and joint limits only: the servos
+    #: and the foot springs are forces, not constraints).
+    DEFAULT_SOLVER_ITERATIONS = 20
     #: Paused, the simulated world simply does not step: the posture holds by itself.
     needs_stream = False
 
@@ -78,21 +81,19 @@ class PyBulletRobot:
         *,
         seed: int = 0,
         control_dt_s: float = 0.05,
-        physics_dt_s: float = DEFAULT_PHYSICS_DT_S,
-        solver_iterations: int = DEFAULT_SOLVER_ITERATIONS,
+        physics_dt_s: float | None = None,
+        solver_iterations: int | None = None,
         physics: PhysicalSpec = AMOSII,
         perturbation: PerturbationSpec | None = None,
         gui: bool = False,
         urdf_path: Path = URDF_PATH,
     ) -> None:
-        self.substeps = check_timing(control_dt_s, physics_dt_s)
-        if not (isinstance(solver_iterations, int) and not isinstance(solver_iterations, bool) and solver_iterations >= 1):
-            raise ValueError("solver_iterations: must be a whole number >= 1")
+        self.physics_dt_s, self.substeps = resolve_timing(control_dt_s, physics_dt_s, self.DEFAULT_PHYSICS_DT_S)
+        self.solver_iterations = check_solver_iterations(
+            self.DEFAULT_SOLVER_ITERATIONS if solver_iterations is None else solver_iterations)
         if physics.servo.backlash_rad:
             raise ValueError("physics: servo.backlash_rad is not modelled by the pybullet engine (use engine mujoco)")
         self.control_dt_s = float(control_dt_s)
-        self.physics_dt_s = float(physics_dt_s)
-        self.solver_iterations = solver_iterations
         self.physics = physics
         self.perturbation_spec = perturbation
         self.perturbation = Perturbation()
@@ -115,6 +116,9 @@ class PyBulletRobot:
         pybullet.setGravity(0, 0, -self.physics.gravity_m_s2, physicsClientId=c)
         pybullet.setPhysicsEngineParameter(
             fixedTimeStep=self.physics_dt_s, numSolverIterations=self.solver_iterations,
+            # Bullet's implicit cone couples the two friction rows of a contact (a circular
+            # cone); without it each row is clipped alone, a box that is 41 % wider diagonally.
+            enableConeFriction=int(self.physics.contact.cone == "elliptic"),
             deterministicOverlappingPairs=1, physicsClientId=c,
         )
         plane_shape = pybullet.createCollisionShape(pybullet.GEOM_PLANE, physicsClientId=c)

@@ -67,16 +67,26 @@ class Perturbation:
         return np.concatenate([np.asarray(self.joint_offset_rad), [0.0]])
 
 
-def check_timing(control_dt_s: float, physics_dt_s: float) -> int:
-    """Physics steps per controller update; ValueError unless it is a positive whole number."""
-    if not (isinstance(control_dt_s, int | float) and control_dt_s > 0):
+def resolve_timing(control_dt_s: float, physics_dt_s: float | None, default_dt_s: float) -> tuple[float, int]:
+    """(physics step, steps per controller update). None picks the largest step up to the
+    engine's default that divides the control period, so any control rate works; a given
+    step must divide it. ValueError naming the field otherwise."""
+    if not (isinstance(control_dt_s, int | float) and math.isfinite(control_dt_s) and control_dt_s > 0):
         raise ValueError("control_dt_s: must be positive")
-    if not (isinstance(physics_dt_s, int | float) and physics_dt_s > 0):
+    if physics_dt_s is None:
+        physics_dt_s = control_dt_s / math.ceil(control_dt_s / default_dt_s - 1e-9)
+    if not (isinstance(physics_dt_s, int | float) and math.isfinite(physics_dt_s) and physics_dt_s > 0):
         raise ValueError("physics_dt_s: must be positive")
     substeps = control_dt_s / physics_dt_s
     if abs(substeps - round(substeps)) > 1e-6 or round(substeps) < 1:
         raise ValueError("physics_dt_s: control_dt_s must be a whole multiple of it")
-    return int(round(substeps))
+    return float(physics_dt_s), int(round(substeps))
+
+
+def check_solver_iterations(value: int) -> int:
+    if not (isinstance(value, int) and not isinstance(value, bool) and value >= 1):
+        raise ValueError("solver_iterations: must be a whole number >= 1")
+    return value
 
 
 class ServoTargets:
@@ -139,20 +149,32 @@ def foot_sensor_values(forces_n: np.ndarray, mass_kg: float, gravity_m_s2: float
     return np.clip(forces_n / (mass_kg * gravity_m_s2 / 6.0), 0.0, 1.0)
 
 
-def open_sim_robot(engine: str = "pybullet", **kwargs: Any):
-    """A simulated AMOSII on the named engine (the one place that picks an engine)."""
+def engine_class(engine: str) -> type:
+    """The robot class of the named engine (the one place that picks an engine)."""
     if engine == "pybullet":
         from server.backends.sim_pybullet import PyBulletRobot
 
-        return PyBulletRobot(**kwargs)
+        return PyBulletRobot
     if engine == "mujoco":
         from server.backends.sim_mujoco import MuJoCoRobot
 
-        return MuJoCoRobot(**kwargs)
+        return MuJoCoRobot
     raise ValueError(f"engine: must be one of {', '.join(ENGINES)}, got {engine!r}")
+
+
+def open_sim_robot(engine: str = ENGINES[0], **kwargs: Any):
+    """A simulated AMOSII on the named engine."""
+    return engine_class(engine)(**kwargs)
+
+
+def default_numerics(engine: str) -> dict[str, float | int]:
+    """The engine's default (cheapest converged) physics step and solver iterations."""
+    cls = engine_class(engine)
+    return {"physics_dt_s": cls.DEFAULT_PHYSICS_DT_S, "solver_iterations": cls.DEFAULT_SOLVER_ITERATIONS}
 
 
 __all__ = [
     "AMOSII", "ENGINES", "LIFTED_POSE_RAD", "SETTLE_S", "Perturbation", "PerturbationSpec", "PhysicalSpec",
-    "ServoTargets", "check_timing", "foot_sensor_values", "open_sim_robot", "servo_arrays",
+    "ServoTargets", "check_solver_iterations", "resolve_timing", "default_numerics", "engine_class", "foot_sensor_values", "open_sim_robot",
+    "servo_arrays",
 ]

@@ -7,6 +7,7 @@ import json
 import sys
 from pathlib import Path
 
+from server.backends.simulation import ENGINES
 from server.experiments.runner import EXPERIMENTS, run_experiment
 
 
@@ -24,9 +25,13 @@ def register(subparsers) -> None:
     parser.add_argument("--distance", type=float, default=None, help="target distance, m (default 2.0)")
     parser.add_argument("--max-time", type=float, default=None, help="time limit per trial, s (default 300)")
     parser.add_argument("--settings", type=str, default=None, help="JSON settings for the custom experiment")
+    parser.add_argument("--engine", choices=ENGINES, default=None, help=f"physics engine (default {ENGINES[0]})")
     parser.add_argument("--sim", type=str, default=None,
-                        help='JSON simulator options for every condition, e.g. \'{"solver_iterations": 200, '
-                             '"joint_solver_iterations": 4}\' (docs/simulation.md)')
+                        help='JSON numerics for every condition, e.g. \'{"physics_dt_s": 0.001, "solver_iterations": 40}\' '
+                             "(default: the engine's converged defaults; docs/simulation.md)")
+    parser.add_argument("--physics", type=str, default=None,
+                        help='JSON overrides of the physical model, e.g. \'{"servo.torque_cap_nm": 2.9}\' '
+                             "(server/backends/physical_spec.py)")
     parser.set_defaults(func=main)
 
 
@@ -37,8 +42,11 @@ def main(args: argparse.Namespace) -> int:
     if args.max_time is not None:
         overrides["max_time_s"] = args.max_time
     try:
-        if args.sim is not None:
-            overrides["sim"] = json.loads(args.sim)
+        for name in ("sim", "physics"):
+            if getattr(args, name) is not None:
+                overrides[name] = json.loads(getattr(args, name))
+        if args.engine is not None:
+            overrides["engine"] = args.engine
         settings = json.loads(args.settings) if args.settings else None
         result = run_experiment(
             args.name, trials=args.trials, seed=args.seed, settings=settings, out_dir=args.out,

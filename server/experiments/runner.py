@@ -123,19 +123,12 @@ def _run_one(job: tuple[str, int, TrialSettings, int]) -> dict:
     return {"condition": label, "trial": k, **result.to_dict()}
 
 
-def run_experiment(
-    name: str, trials: int = 5, seed: int = 0, settings: dict | TrialSettings | None = None,
-    out_dir: Path | str | None = None, workers: int | None = None,
-    progress: Callable[[int, int], None] | None = None, overrides: dict | None = None,
-) -> ExperimentResult:
-    """Run every condition of ``name`` ``trials`` times; write CSV, PNGs and a markdown
-    table into ``out_dir`` when given. ``workers`` processes (default: CPU count; 1 runs
-    in this process)."""
-    if not isinstance(trials, int) or isinstance(trials, bool) or trials < 1:
-        raise ValueError("trials: must be a positive integer")
-    if workers is not None and (not isinstance(workers, int) or workers < 1):
-        raise ValueError("workers: must be a positive integer")
-    conditions = conditions_for(name, settings, overrides)
+def run_trials(
+    conditions: dict, trials: int, seed: int = 0, workers: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[dict]:
+    """Every condition ``trials`` times (trial k on seed ``seed + k``), in ``workers``
+    processes (default: CPU count; 1 runs in this process); one row per trial."""
     jobs = [(label, k, s, seed + k) for label, s in conditions.items() for k in range(trials)]
     workers = min(workers or os.cpu_count() or 1, len(jobs))
     rows: list[dict] = []
@@ -152,6 +145,23 @@ def run_experiment(
                 rows.append(row)
                 if progress:
                     progress(len(rows), len(jobs))
+    return rows
+
+
+def run_experiment(
+    name: str, trials: int = 5, seed: int = 0, settings: dict | TrialSettings | None = None,
+    out_dir: Path | str | None = None, workers: int | None = None,
+    progress: Callable[[int, int], None] | None = None, overrides: dict | None = None,
+) -> ExperimentResult:
+    """Run every condition of ``name`` ``trials`` times; write CSV, PNGs and a markdown
+    table into ``out_dir`` when given. ``workers`` processes (default: CPU count; 1 runs
+    in this process)."""
+    if not isinstance(trials, int) or isinstance(trials, bool) or trials < 1:
+        raise ValueError("trials: must be a positive integer")
+    if workers is not None and (not isinstance(workers, int) or workers < 1):
+        raise ValueError("workers: must be a positive integer")
+    conditions = conditions_for(name, settings, overrides)
+    rows = run_trials(conditions, trials, seed, workers, progress)
     result = ExperimentResult(
         name=name, seed=seed, conditions={label: s.to_dict() for label, s in conditions.items()},
         trials=rows, summary=summarize(rows),
