@@ -151,7 +151,9 @@ class LocomotionController:
 
     # -- the update --------------------------------------------------------------------
     def step(self) -> np.ndarray:
-        """One controller update; returns the 19 motor commands (a view kept by the controller)."""
+        """One controller update; returns the 19 motor commands as a new array (``motors``
+        holds the same values), so ``[ctrl.step() for _ in range(n)]`` keeps n updates. The
+        copy costs about 0.1 µs of the update's 20-45 µs (README, "The controller")."""
         master = self.modules[0]
         master.cpg.advance()
         outputs = []
@@ -189,7 +191,7 @@ class LocomotionController:
         premotor_to_commands(signals, self.motors)
         self.swing = rising
         self.t += 1
-        return self.motors
+        return self.motors.copy()
 
     @property
     def joint_targets(self) -> np.ndarray:

@@ -89,7 +89,12 @@ def run(args: argparse.Namespace) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("figure", help="controller figures like the paper's Fig. 4 and Fig. 7")
-    p.add_argument("figure", choices=[*FIGURES, "all"])
+    p = sub.add_parser(
+        "figure", help="controller figures like the paper's Fig. 4 and Fig. 7",
+        description="Draw figures of the controller alone (no simulator), as PNG files in --out. "
+                    "gaits: the gait diagram (stance/swing per leg) of each stabilised period, cf. Fig. 4; "
+                    "cpg: the master's and a client's x1, synchronized and not, cf. Fig. 7; all: both.")
+    p.add_argument("figure", choices=[*FIGURES, "all"],
+                   help="gaits (fig4_gaits.png), cpg (fig7_cpg_sync.png) or all")
     p.add_argument("--out", default="figures", help="output directory (default: figures)")
     p.set_defaults(func=run)

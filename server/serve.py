@@ -49,7 +49,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--cpgs", type=int, choices=(1, 3, 6), default=3, help="CPGs at start (default 3)")
     p.add_argument("--experiment-workers", type=int, default=1, help="worker processes per experiment job")
     p.add_argument("--allow-origin", action="append", default=[], help="extra browser origin allowed on /ws")
-    p.add_argument("--log-level", default="info", choices=("debug", "info", "warning", "error"))
+    p.add_argument("--log-level", default="info", choices=("debug", "info", "warning", "error"),
+                   help="server log detail (default info)")
     p.set_defaults(func=run)
 
 

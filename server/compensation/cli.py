@@ -48,15 +48,21 @@ def run(args: argparse.Namespace) -> int:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("compensate", help="find CPG periods that walk a damaged robot straight again")
+    p = sub.add_parser(
+        "compensate", help="find CPG periods that walk a damaged robot straight again",
+        description="Search the CPG settings (master period, each client synchronized or at its own period) "
+                    "that walk the robot with the --damage legs broken straightest over 2 m in the simulator, "
+                    "and print the walk before and after (docs/compensation.md).")
     p.add_argument("--damage", required=True, help="damaged legs, e.g. RF,RH,LM")
-    p.add_argument("--mode", default=LegDamage.CTR_LOCKED.value, choices=[m.value for m in LegDamage])
-    p.add_argument("--cpgs", type=int, default=3, choices=(3, 6))
+    p.add_argument("--mode", default=LegDamage.CTR_LOCKED.value, choices=[m.value for m in LegDamage],
+                   help="how the --damage legs are broken (default ctr_locked: the paper's damage)")
+    p.add_argument("--cpgs", type=int, default=3, choices=(3, 6),
+                   help="CPG network searched: 3 (one per leg pair, 180 settings) or 6 (one per leg); default 3")
     p.add_argument("--method", default="auto", choices=("auto", "exhaustive", "sa", "tpe"),
                    help="auto: exhaustive for 3 CPGs, tpe for 6")
     p.add_argument("--period", type=int, default=4, choices=(4, 5, 6, 8, 9), help="the uncompensated gait period")
     p.add_argument("--budget", type=int, default=None, help="trials for sa/tpe")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seed of the trials' perturbations and of sa/tpe (default 0)")
     p.add_argument("--workers", type=int, default=2, help="local worker processes (or Ray CPUs with --ray local)")
     p.add_argument("--ray", default=None, metavar="ADDRESS", help="run trials as Ray tasks: auto, host:port, or local")
     p.add_argument("--out", default=None, help="directory for result.json and the before/after trajectory figure")
