@@ -59,6 +59,7 @@ class Storage:
         self._lock = threading.Lock()
         self._readers = threading.local()
         self._reader_connections: list[sqlite3.Connection] = []
+        self._readers_lock = threading.Lock()
         with self._lock:
             self._db.execute("PRAGMA journal_mode=WAL")
             # FULL: a commit is on disk before we report it.
@@ -70,9 +71,10 @@ class Storage:
         self._mark_interrupted()
 
     def close(self) -> None:
-        with self._lock:
+        with self._readers_lock:
             for reader in self._reader_connections:
                 reader.close()
+        with self._lock:
             self._db.close()
 
     @contextlib.contextmanager
@@ -98,7 +100,7 @@ class Storage:
                                      isolation_level=None)
             reader.row_factory = sqlite3.Row
             self._readers.db = reader
-            with self._lock:
+            with self._readers_lock:
                 self._reader_connections.append(reader)
         return reader.execute(sql, params).fetchall()
 
