@@ -1,4 +1,4 @@
-"""Automatic compensation against the anchors (issue 7): for the paper's two damage cases and
+"""Automatic compensation against the anchors (docs/compensation.md): for the paper's two damage cases and
 single-leg damage of each leg, the lateral deviation at 2 m uncompensated, with the paper's
 manual periods, found by each optimizer, and healthy; trials used and wall time.
 

@@ -1,6 +1,6 @@
 """Cost of one LocomotionController update for 1, 3 and 6 CPGs on one core.
 
-Goal (issue 2): <= 50 µs per update of the full 3-CPG pipeline.
+Goal (README, "The controller"): <= 50 µs per update of the full 3-CPG pipeline.
 Run: python benchmarks/bench_controller.py [--updates N]
 """
 

@@ -1,4 +1,4 @@
-"""Telemetry fan-out benchmark of the control server (issue 4 §9).
+"""Telemetry fan-out benchmark of the control server (docs/api.md, "Performance").
 
 Starts ``hexapod-cpg serve`` in a subprocess, connects ``--clients`` WebSocket clients, one of
 which completes the handshake and then never reads (its socket fills up), lets the robot

@@ -1,5 +1,5 @@
 """Background jobs of the control server: a queue worked through by one thread, each job
-in its own spawned process (experiments, issue 4; compensation, issue 7).
+in its own spawned process (experiments: docs/api.md; compensation: docs/compensation.md).
 
 A job process never shares the live loop's interpreter: it reports over a multiprocessing
 queue (``("progress", value)`` as often as it likes, then ``("done", result)`` or

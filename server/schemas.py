@@ -1,4 +1,4 @@
-"""Every request, response and telemetry-frame model of the control server (issue 4).
+"""Every request, response and telemetry-frame model of the control server (docs/api.md).
 
 The one schema module of design.md: the REST routers, the WebSocket handler and the
 dashboard all read these names. Units are SI and radians unless a name says otherwise
@@ -451,7 +451,7 @@ class RecordingInfo(BaseModel):
     csv_url: str
 
 
-# --- compensation jobs (issue 7) ------------------------------------------------------
+# --- compensation jobs (docs/compensation.md) ----------------------------------------
 
 
 class CompensationMethod(str, enum.Enum):

@@ -1,4 +1,4 @@
-"""``hexapod-cpg serve``: the control server (issue 4)."""
+"""``hexapod-cpg serve``: the control server (docs/api.md)."""
 
 from __future__ import annotations
 
@@ -48,7 +48,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="simulator: constraint solver iterations per physics step (default: the engine's)")
     p.add_argument("--cpgs", type=int, choices=(1, 3, 6), default=3, help="CPGs at start (default 3)")
     p.add_argument("--experiment-workers", type=int, default=1, help="worker processes per experiment job")
-    p.add_argument("--allow-origin", action="append", default=[], help="extra browser origin allowed on /ws")
+    p.add_argument("--allow-origin", action="append", default=[],
+                   help="extra browser origin allowed to drive the robot (REST mutations, WebSocket)")
+    p.add_argument("--allow-host", action="append", default=[],
+                   help="extra Host name the server answers to besides loopback and --host ('*': any)")
     p.add_argument("--log-level", default="info", choices=("debug", "info", "warning", "error"),
                    help="server log detail (default info)")
     p.set_defaults(func=run)
@@ -61,7 +64,7 @@ def settings_from_args(args: argparse.Namespace) -> Settings:
         rate_hz=args.rate, speed=args.speed, telemetry_hz=args.telemetry_hz, data_dir=args.data_dir,
         seed=args.seed, engine=args.engine, physics_dt_s=args.physics_dt, solver_iterations=args.solver_iterations,
         n_cpgs=args.cpgs, experiment_workers=args.experiment_workers,
-        allowed_origins=tuple(args.allow_origin),
+        allowed_origins=tuple(args.allow_origin), allowed_hosts=tuple(args.allow_host),
     )
 
 

@@ -1,5 +1,5 @@
 """Shared test fixtures: the headless browser and a dashboard page that records what goes
-wrong (issue 5; used by tests/test_browser.py and tests/test_compensate_browser.py)."""
+wrong (web/README.md; used by tests/test_browser.py and tests/test_compensate_browser.py)."""
 
 from __future__ import annotations
 

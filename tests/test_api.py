@@ -1,4 +1,4 @@
-"""REST and WebSocket API on the real app: real session loop, real PyBullet robot (issue 4)."""
+"""REST and WebSocket API on the real app: real session loop, real PyBullet robot (docs/api.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The dashboard in a real browser (issue 5): Debian's headless Chromium driven by
+"""The dashboard in a real browser (web/README.md): Debian's headless Chromium driven by
 Playwright against a real ``hexapod-cpg serve`` (uvicorn, PyBullet, viser) on loopback.
 
 Every page records console errors, uncaught exceptions, failed responses and every request

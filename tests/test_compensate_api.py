@@ -1,4 +1,4 @@
-"""``/api/compensate`` against a real ``hexapod-cpg serve`` (issue 7): a search job runs in
+"""``/api/compensate`` against a real ``hexapod-cpg serve`` (docs/compensation.md): a search job runs in
 its own process with real PyBullet trials, reports progress, is applied to the live robot
 through the command queue, and is cancelled with its processes stopped."""
 

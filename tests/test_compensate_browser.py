@@ -1,5 +1,5 @@
 """The dashboard's "Compensate damage" button in headless Chromium against a real server
-(issue 7): disabled while the robot is healthy, starts a search for the live damage, shows
+(docs/compensation.md): disabled while the robot is healthy, starts a search for the live damage, shows
 progress and the best setting, draws the before/after walks, applies and cancels."""
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """docker-compose.yml and the Dockerfile, checked statically (no Docker engine here):
-valid YAML, and the commands, ports and volume agree with the real CLI (issue 4)."""
+valid YAML, and the commands, ports and volume agree with the real CLI (docs/api.md)."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """End to end: ``hexapod-cpg serve`` in a subprocess (real uvicorn, real PyBullet), REST in,
-WebSocket telemetry out; the REST scripting example run against it (issue 4)."""
+WebSocket telemetry out; the REST scripting example run against it (docs/api.md)."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """Cancelling experiment jobs on a real server: a queued job never runs, a running one's
-processes (the job and its workers) are stopped (issue 4 follow-up)."""
+processes (the job and its workers) are stopped (docs/api.md)."""
 
 from __future__ import annotations
 

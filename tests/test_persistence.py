@@ -1,5 +1,5 @@
 """Experiments and recordings live in SQLite in the data directory: they survive a restart,
-and a crash loses nothing already reported as saved (issue 4)."""
+and a crash loses nothing already reported as saved (docs/api.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Property-based fuzzing of the REST API from its own OpenAPI schema (issue 4): no input
+"""Property-based fuzzing of the REST API from its own OpenAPI schema (docs/api.md): no input
 yields a 5xx, responses match the schema, and the control loop still steps afterwards."""
 
 from __future__ import annotations

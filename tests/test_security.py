@@ -1,4 +1,4 @@
-"""Safety and security of the server (issue 4 §6): token on every mutation when bound to a
+"""Safety and security of the server (docs/api.md): token on every mutation when bound to a
 non-loopback address, refusal to start without one, WebSocket Origin check."""
 
 from __future__ import annotations

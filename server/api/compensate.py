@@ -1,4 +1,4 @@
-"""``/api/compensate``: leg-damage compensation as background jobs (issue 7).
+"""``/api/compensate``: leg-damage compensation as background jobs (docs/compensation.md).
 
 A job runs ``server.compensation.compensate`` in its own process (``server.jobs``), which
 measures candidates in headless simulated trials of the live robot's damage on a local

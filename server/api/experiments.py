@@ -1,4 +1,4 @@
-"""``/api/experiments``: the paper's experiments as background jobs (issue 4).
+"""``/api/experiments``: the paper's experiments as background jobs (docs/api.md).
 
 A job runs ``server.experiments.run_experiment`` in its own process (``server.jobs``; it
 fans out to worker processes itself), so it never shares the live loop's interpreter; its

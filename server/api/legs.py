@@ -1,4 +1,4 @@
-"""``/api/legs/{leg}/damage``: break and repair legs live (issue 3 damage modes)."""
+"""``/api/legs/{leg}/damage``: break and repair legs live (damage modes: docs/api.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Read-only views: health, state, config (issue 4)."""
+"""Read-only views: health, state, config (docs/api.md)."""
 
 from __future__ import annotations
 

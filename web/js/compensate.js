@@ -1,4 +1,4 @@
-// "Compensate damage" (issue 7): starts a search for CPG settings that walk the damaged robot
+// "Compensate damage" (docs/compensation.md): starts a search for CPG settings that walk the damaged robot
 // straight again (POST /api/compensate, headless, in the background), shows its progress and
 // best setting so far, offers Cancel and Apply, and when done draws the uncompensated and
 // the compensated walk against the straight line.
