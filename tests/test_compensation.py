@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from server.compensation import compensate
-from server.compensation.evaluation import NOT_ARRIVED_COST, TrialObjective, TrialRunner, walk_cost
+from server.compensation.evaluation import NOT_ARRIVED_COST, TrialObjective, walk_cost
+from server.experiments.pool import TrialRunner
 from server.compensation.search import Cancelled, simulated_annealing, successive_halving, tpe
 from server.compensation.space import PERIODS, SYNC, Candidate, CompensationSpace
 from server.experiments import TrialResult, TrialSettings, run_trial

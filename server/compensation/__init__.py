@@ -17,7 +17,9 @@ from typing import Callable
 
 from server.experiments import TrialSettings
 
-from .evaluation import CostWeights, TrialObjective, TrialRunner, walk_cost
+from server.experiments.pool import TrialRunner
+
+from .evaluation import CostWeights, TrialObjective, walk_cost
 from .search import Cancelled, SearchResult, simulated_annealing, successive_halving, tpe
 from .space import Candidate, CompensationSpace
 

@@ -15,13 +15,12 @@ costs NOT_ARRIVED_COST plus the share of the distance it did not cover.
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import math
-import multiprocessing
 from dataclasses import dataclass, replace
 from typing import Sequence
 
-from server.experiments import TrialResult, TrialSettings, run_trial
+from server.experiments import TrialResult, TrialSettings
+from server.experiments.pool import TrialRunner
 
 from .space import Candidate
 
@@ -59,54 +58,6 @@ def walk_cost(result: TrialResult, target_distance_m: float, weights: CostWeight
     )
 
 
-class TrialRunner:
-    """Runs batches of (settings, seed) trials: a local process pool, or Ray tasks.
-
-    ``ray_address``: None = the process pool; "auto" or "host:port" = an existing Ray
-    cluster; "local" = a Ray instance started in this process (for tests and laptops).
-    """
-
-    def __init__(self, workers: int = 2, ray_address: str | None = None):
-        self.workers = max(1, int(workers))
-        self.ray_address = ray_address
-        self._pool: cf.ProcessPoolExecutor | None = None
-        self._ray_task = None
-
-    def __enter__(self) -> "TrialRunner":
-        if self.ray_address is not None:
-            import ray
-
-            if not ray.is_initialized():
-                if self.ray_address == "local":
-                    ray.init(num_cpus=self.workers, include_dashboard=False, log_to_driver=False)
-                else:
-                    ray.init(address=self.ray_address, log_to_driver=False)
-            self._ray_task = ray.remote(run_trial)
-        elif self.workers > 1:
-            # spawn: a fresh interpreter per worker, safe from a threaded server process.
-            self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
-        return self
-
-    def __exit__(self, *exc) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(cancel_futures=True)
-            self._pool = None
-        if self._ray_task is not None and self.ray_address == "local":
-            import ray
-
-            ray.shutdown()
-        self._ray_task = None
-
-    def run(self, jobs: Sequence[tuple[TrialSettings, int]]) -> list[TrialResult]:
-        if self._ray_task is not None:
-            import ray
-
-            return ray.get([self._ray_task.remote(s, seed) for s, seed in jobs])
-        if self._pool is not None:
-            return list(self._pool.map(run_trial, *zip(*jobs))) if jobs else []
-        return [run_trial(s, seed) for s, seed in jobs]
-
-
 Fidelity = float | None
 """None: the full walk; seconds: a screening walk that long."""
 
@@ -115,8 +66,8 @@ class TrialObjective:
     """Cost of candidates for one damage case; every (candidate, fidelity) is run once.
 
     ``base`` carries the damage, grouping, full distance and everything but the periods;
-    each candidate's cost is the mean over ``seeds`` (perturbed trials, see SimRobot's
-    PerturbationSpec).
+    each candidate's cost is the mean over ``seeds`` (perturbed trials, see
+    server.backends.simulation.PerturbationSpec).
     """
 
     def __init__(self, base: TrialSettings, runner: TrialRunner, seeds: Sequence[int] = (0,), weights: CostWeights = CostWeights()):

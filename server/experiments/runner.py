@@ -9,8 +9,6 @@ S1 tripod, S2 periods 5/4/6, S3 healthy tripod). Trial k of every condition uses
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import multiprocessing
 import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -19,7 +17,8 @@ from typing import Callable
 import numpy as np
 
 from server.experiments.report import markdown_table, write_outputs
-from server.experiments.trial import TrialResult, TrialSettings, run_trial
+from server.experiments.pool import TrialRunner
+from server.experiments.trial import TrialSettings
 
 FIG10_DAMAGE = (("LM", "ctr_locked"), ("RF", "ctr_locked"), ("RH", "ctr_locked"))
 FIG13_DAMAGE = (("LM", "ctr_locked"), ("RH", "ctr_locked"))
@@ -117,34 +116,20 @@ def summarize(trials: list[dict]) -> dict[str, dict]:
     return out
 
 
-def _run_one(job: tuple[str, int, TrialSettings, int]) -> dict:
-    label, k, settings, seed = job
-    result: TrialResult = run_trial(settings, seed)
-    return {"condition": label, "trial": k, **result.to_dict()}
-
-
 def run_trials(
     conditions: dict, trials: int, seed: int = 0, workers: int | None = None,
-    progress: Callable[[int, int], None] | None = None,
+    progress: Callable[[int, int], None] | None = None, ray_address: str | None = None,
 ) -> list[dict]:
     """Every condition ``trials`` times (trial k on seed ``seed + k``), in ``workers``
-    processes (default: CPU count; 1 runs in this process); one row per trial."""
+    processes (default: CPU count; 1 runs in this process) or as Ray tasks; one row per trial."""
     jobs = [(label, k, s, seed + k) for label, s in conditions.items() for k in range(trials)]
     workers = min(workers or os.cpu_count() or 1, len(jobs))
     rows: list[dict] = []
-    if workers == 1:
-        for job in jobs:
-            rows.append(_run_one(job))
+    with TrialRunner(workers, ray_address) as runner:
+        for (label, k, _, _), result in zip(jobs, runner.imap([(s, sd) for _, _, s, sd in jobs])):
+            rows.append({"condition": label, "trial": k, **result.to_dict()})
             if progress:
                 progress(len(rows), len(jobs))
-    else:
-        # spawn: a fresh interpreter per worker, safe from a threaded server process.
-        ctx = multiprocessing.get_context("spawn")
-        with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            for row in pool.map(_run_one, jobs):
-                rows.append(row)
-                if progress:
-                    progress(len(rows), len(jobs))
     return rows
 
 
