@@ -20,6 +20,7 @@ from fastapi.staticfiles import StaticFiles
 
 from server.api import ROUTERS
 from server.api.experiments import ExperimentRunner
+from server.guard import MAX_BODY_BYTES, Guard
 from server.robot_process import RobotProcess
 from server.settings import Settings
 from server.storage import Recorder, Storage
@@ -70,6 +71,7 @@ def create_app(settings: Settings) -> FastAPI:
         title="hexapod-cpg",
         summary="Control server of the AMOSII hexapod driven by multiple chaotic CPGs (Ren et al., IROS 2012).",
         lifespan=lifespan,
+        max_body_size=MAX_BODY_BYTES,
         # Operation ids "tag-name" (cpgs-patch_cpg): what generated clients name their functions.
         generate_unique_id_function=lambda route: f"{route.tags[0]}-{route.name}" if route.tags else route.name,
     )
@@ -89,6 +91,7 @@ def create_app(settings: Settings) -> FastAPI:
                                                                       "type": "body_invalid"}]})
         return await http_exception_handler(request, exc)
 
+    app.add_middleware(Guard, settings=settings)
     for router in ROUTERS:
         app.include_router(router)
     app.include_router(ws_router)

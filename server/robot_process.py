@@ -12,7 +12,8 @@ process and nothing of the web side shares its interpreter.
 - Every update's :class:`~server.session.Snapshot` comes back up the pipe, in batches, with
   the commands' outcomes after the update that includes them (whoever is acknowledged reads
   a state that shows the change), the loop's self-measurement as of the batch's last update
-  and, every :data:`STATUS_EVERY_S`, the link's health and the path since reset.
+  and, with every outcome and every :data:`STATUS_EVERY_S`, the link's health and the path
+  since reset.
 - The robot process ends with its pipe: if the server dies, the session stops as on a
   shutdown (the real robot stands, docs/real-robot.md).
 """
@@ -75,10 +76,13 @@ class RobotProcess:
                                         name="robot", daemon=True)
         self._process.start()
         child.close()
-        if not self._conn.poll(START_TIMEOUT_S):
+        try:
+            if not self._conn.poll(START_TIMEOUT_S):
+                raise EOFError
+            kind, info = self._conn.recv()
+        except EOFError:
             self._process.kill()
-            raise RuntimeError("the robot process did not start")
-        kind, info = self._conn.recv()
+            raise RuntimeError("the robot process did not start (its output says why)") from None
         if kind != "ready":
             self._process.join(5.0)
             raise RuntimeError(f"the robot process could not open the robot: {info}")
@@ -283,7 +287,8 @@ class _Pipe:
                 except queue.Empty:
                     break
             frames = [self.frames.popleft() for _ in range(len(self.frames))]
-            full = time.monotonic() - last_status >= STATUS_EVERY_S
+            # With an outcome, all of it: a reset's acknowledgement comes with the new path.
+            full = bool(outcomes) or time.monotonic() - last_status >= STATUS_EVERY_S
             status = self.status(full)
             if full:
                 last_status = time.monotonic()

@@ -48,7 +48,9 @@ class Settings(BaseModel):
     experiment_workers: int | None = Field(default=1, ge=1)
     """Worker processes per experiment job (None = the experiment's default)."""
     allowed_origins: tuple[str, ...] = ()
-    """Extra browser origins allowed on /ws besides the server's own."""
+    """Extra browser origins allowed (REST mutations, /ws) besides the server's own."""
+    allowed_hosts: tuple[str, ...] = ()
+    """Host names answered besides loopback and the bound address ("*" = any; server.guard)."""
 
     @model_validator(mode="after")
     def _check(self) -> Settings:

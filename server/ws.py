@@ -13,7 +13,6 @@ import asyncio
 import collections
 import json
 import logging
-from urllib.parse import urlsplit
 
 from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from pydantic import TypeAdapter, ValidationError
@@ -106,18 +105,6 @@ class Telemetry:
                 client.offer_frame(text)
 
 
-def origin_allowed(ws: WebSocket, extra: tuple[str, ...]) -> bool:
-    """Browsers send Origin: it must be this server (same host:port) or a configured one.
-
-    Clients without Origin (scripts) are not browsers and cannot be tricked by a page."""
-    origin = ws.headers.get("origin")
-    if origin is None:
-        return True
-    if origin in extra:
-        return True
-    return urlsplit(origin).netloc.lower() == ws.headers.get("host", "").lower()
-
-
 def session_command(session: RobotProcess, cmd: WsCommand) -> RemoteCommand:
     """The session command a WebSocket message asks for (same as its REST twin)."""
     if isinstance(cmd, WsSetCpg):
@@ -179,9 +166,6 @@ async def _handle(ws_text: str, session: RobotProcess, authorized: bool) -> WsAc
 async def telemetry_socket(ws: WebSocket, token: str | None = None) -> None:
     app = ws.app
     settings = app.state.settings
-    if not origin_allowed(ws, settings.allowed_origins):
-        await ws.close(code=1008, reason="origin not allowed")
-        return
     authorized = token_ok(settings.token, token)
     session: RobotProcess = app.state.session
     telemetry: Telemetry = app.state.telemetry

@@ -16,7 +16,7 @@ from live_server import wait_for
 
 @pytest.fixture(scope="module")
 def client(tmp_path_factory):
-    settings = Settings(data_dir=tmp_path_factory.mktemp("data"), viser_port=None, speed=4.0)
+    settings = Settings(data_dir=tmp_path_factory.mktemp("data"), viser_port=None, speed=4.0, allowed_hosts=("testserver",))
     with TestClient(create_app(settings)) as c:
         yield c
 
@@ -242,7 +242,7 @@ def test_lifespan_stops_every_thread_and_port_it_started(tmp_path):
 
     before = set(threading.enumerate())
     viser_port = free_port()
-    settings = Settings(data_dir=tmp_path, viser_port=viser_port)
+    settings = Settings(data_dir=tmp_path, viser_port=viser_port, allowed_hosts=("testserver",))
     with TestClient(create_app(settings)) as c:
         assert c.get("/api/config").json()["viser_port"] == viser_port
         assert c.post("/api/start").status_code == 200

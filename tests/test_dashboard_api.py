@@ -17,7 +17,7 @@ from server.settings import Settings
 
 @pytest.fixture(scope="module")
 def client(tmp_path_factory):
-    settings = Settings(data_dir=tmp_path_factory.mktemp("data"), viser_port=None, speed=None)
+    settings = Settings(data_dir=tmp_path_factory.mktemp("data"), viser_port=None, speed=None, allowed_hosts=("testserver",))
     with TestClient(create_app(settings)) as c:
         yield c
 

@@ -49,12 +49,12 @@ def test_foot_markers_are_filled_on_the_ground_and_wire_in_the_air(scene):
 
 
 def test_the_follow_switch_is_a_rest_setting(tmp_path):
-    with TestClient(create_app(Settings(data_dir=tmp_path, viser_port=free_port()))) as client:
+    with TestClient(create_app(Settings(data_dir=tmp_path, viser_port=free_port(), allowed_hosts=("testserver",)))) as client:
         assert client.get("/api/view3d").json() == {"follow": True}
         assert client.put("/api/view3d", json={"follow": False}).json() == {"follow": False}
         assert client.app.state.scene.follow is False
         assert client.get("/api/view3d").json() == {"follow": False}
         assert client.put("/api/view3d", json={"follow": 1}).status_code == 422  # a bool, strictly
-    with TestClient(create_app(Settings(data_dir=tmp_path, viser_port=None))) as client:
+    with TestClient(create_app(Settings(data_dir=tmp_path, viser_port=None, allowed_hosts=("testserver",)))) as client:
         response = client.get("/api/view3d")
         assert response.status_code == 404 and "--no-viser" in response.json()["detail"]

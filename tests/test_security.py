@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import socket
 import subprocess
 import sys
 
@@ -12,6 +13,8 @@ import httpx
 import pytest
 import websockets
 from live_server import REPO, LiveServer
+
+from server.guard import MAX_BODY_BYTES
 
 TOKEN = "s3cret-token-for-tests"
 
@@ -105,3 +108,60 @@ def test_the_loop_kept_running_through_all_of_it(server):
     s = httpx.get(f"{server.url}/api/state").json()
     assert s["loop"]["errors"] == 0 and s["loop"]["updates"] > 0
     assert httpx.get(f"{server.url}/api/health").json()["status"] == "ok"
+
+
+def _raw_request(port: int, head: str, body: bytes = b"", timeout_s: float = 10.0) -> str:
+    """Send ``head`` (and ``body``) on a raw socket; the status line of the answer."""
+    with socket.create_connection(("127.0.0.1", port), timeout=timeout_s) as sock:
+        sock.sendall(head.encode() + body)
+        return sock.recv(4096).decode("latin-1").split("\r\n", 1)[0]
+
+
+def test_a_large_body_is_refused_before_it_is_read_and_auth_before_parsing(server):
+    # 50 MB announced, not one byte of it sent: an answer proves nothing waited for the body.
+    head = ("POST /api/experiments HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+            "Content-Length: {length}\r\n{auth}\r\n")
+    for auth in ("", f"Authorization: Bearer {TOKEN}\r\n"):
+        assert " 413 " in _raw_request(server.port, head.format(length=52428800, auth=auth))
+    # Without the token a body is not even parsed: 401, not 422 for the broken JSON.
+    assert " 401 " in _raw_request(server.port, head.format(length=5, auth=""), b"{nope")
+    # Chunked (no length announced): refused once the bytes received pass 1 MB.
+    chunked = (f"PUT /api/network HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer {TOKEN}\r\n"
+               "Content-Type: application/json\r\nTransfer-Encoding: chunked\r\n\r\n")
+    chunk = b"%x\r\n%s\r\n" % (MAX_BODY_BYTES // 2, b" " * (MAX_BODY_BYTES // 2))
+    assert " 413 " in _raw_request(server.port, chunked, chunk * 3)
+    # A body within the limit goes through as before.
+    ok = httpx.put(f"{server.url}/api/network", json={"cpgs": 3}, headers=server.headers, timeout=10)
+    assert ok.status_code == 200
+
+
+def test_no_foreign_web_page_can_drive_the_robot(server):
+    evil = {"Origin": "http://evil.example", **server.headers}
+    r = httpx.post(f"{server.url}/api/start", headers=evil, timeout=10)
+    assert r.status_code == 403 and "origin" in r.json()["detail"]
+    same = {"Origin": f"http://127.0.0.1:{server.port}", **server.headers}
+    assert httpx.post(f"{server.url}/api/pause", headers=same, timeout=10).status_code == 200
+    assert httpx.post(f"{server.url}/api/pause", headers=server.headers, timeout=10).status_code == 200  # no Origin
+    assert httpx.get(f"{server.url}/api/state", headers={"Origin": "http://evil.example"}, timeout=10).status_code == 200
+
+
+def test_dns_rebinding_is_refused_on_rest_and_websocket(server):
+    rebound = {"Host": "evil.example", "Origin": "http://evil.example"}
+    assert httpx.get(f"{server.url}/api/state", headers={"Host": "evil.example"}, timeout=10).status_code == 400
+    assert httpx.post(f"{server.url}/api/start", headers={**rebound, **server.headers}, timeout=10).status_code == 400
+
+    async def connect() -> None:
+        async with websockets.connect(server.ws_url, origin="http://evil.example",
+                                      additional_headers={"Host": "evil.example"}) as ws:
+            await asyncio.wait_for(ws.recv(), 5)
+
+    with pytest.raises(websockets.exceptions.InvalidStatus) as refused:
+        asyncio.run(connect())
+    assert refused.value.response.status_code == 403
+    assert httpx.get(f"{server.url}/api/state", headers={"Host": "localhost"}, timeout=10).status_code == 200
+
+
+def test_allow_host_adds_a_name(tmp_path):
+    with LiveServer(tmp_path, "--allow-host", "robot.lan") as s:
+        assert httpx.get(f"{s.url}/api/state", headers={"Host": "robot.lan:8000"}, timeout=10).status_code == 200
+        assert httpx.get(f"{s.url}/api/state", headers={"Host": "other.lan"}, timeout=10).status_code == 400
