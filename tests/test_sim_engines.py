@@ -178,39 +178,40 @@ def test_unpowered_leg_goes_limp(robot, tripod_commands):
     assert robot.damage == {"LF": LegDamage.UNPOWERED}
 
 
-def _tc_step_response(robot, leg: str = "LF") -> tuple[np.ndarray, np.ndarray]:
+def _tc_step_response(engine: str, leg: str = "LF") -> tuple[np.ndarray, np.ndarray, float]:
     """Lift ``leg`` clear of the floor, then step its TC target across the whole range:
-    (target − angle, speed) of that TC servo at each update after the step."""
+    (target − angle, speed) of that TC servo after the step, sampled at 100 Hz, and the
+    sampling interval."""
     u = standing_commands()
     i = LEGS.index(leg)
     u[CTR.start + i], u[TC.start + i] = 1.0, 1.0  # femur fully raised, leg swung back
-    for _ in range(20):
-        robot.apply(u)
-    u[TC.start + i] = -1.0
-    errors, speeds = [], []
-    for _ in range(20):
-        obs = robot.apply(u)
-        assert not obs.contacts[i], "the stepped leg swings in the air"
-        errors.append(robot.joint_targets[TC.start + i] - obs.joints[TC.start + i])
-        speeds.append(robot.joint_velocities()[TC.start + i])
-    return np.array(errors), np.array(speeds)
+    with open_sim_robot(engine, control_dt_s=0.01) as robot:
+        for _ in range(50):
+            robot.apply(u)
+        u[TC.start + i] = -1.0
+        errors, speeds = [], []
+        for _ in range(80):
+            obs = robot.apply(u)
+            assert not obs.contacts[i], "the stepped leg swings in the air"
+            errors.append(robot.joint_targets[TC.start + i] - obs.joints[TC.start + i])
+            speeds.append(robot.joint_velocities()[TC.start + i])
+        return np.array(errors), np.array(speeds), robot.control_dt_s
 
 
-def test_servo_step_response_obeys_the_spec(robot):
+def test_servo_step_response_obeys_the_spec(engine):
     """Saturated, the servo runs at its no-load speed τ_max / b (the back-EMF damping, not a
-    clamp); in its proportional range the error decays at about k / b (a little faster:
-    the rotor and leg inertia make it a second-order response)."""
-    servo = robot.physics.servo
-    errors, speeds = _tc_step_response(robot)
+    clamp); in its proportional range the error decays at a rate between k / b and 2 k / b
+    (the slow root of the overdamped servo with its rotor and leg inertia)."""
+    servo = AMOSII.servo
+    errors, speeds, dt = _tc_step_response(engine)
     assert errors[0] > math.radians(60)
     assert np.abs(speeds).max() == pytest.approx(servo.no_load_speed_rad_s, rel=0.03)
-    linear = (errors < 0.8 * servo.torque_cap_nm / servo.stiffness_nm_per_rad) & (errors > math.radians(1))
-    assert linear.sum() >= 3
-    t = np.flatnonzero(linear) * robot.control_dt_s
-    rate = -np.polyfit(t, np.log(errors[linear]), 1)[0]
+    linear = (errors < 0.8 * servo.torque_cap_nm / servo.stiffness_nm_per_rad) & (errors > math.radians(0.5))
+    assert linear.sum() >= 5
+    rate = -np.polyfit(np.flatnonzero(linear) * dt, np.log(errors[linear]), 1)[0]
     k_over_b = servo.stiffness_nm_per_rad / servo.damping_nm_s_per_rad
-    assert k_over_b <= rate <= 1.3 * k_over_b, (rate, k_over_b)
-    assert abs(errors[-1]) < math.radians(0.5), "holds the target"
+    assert 0.95 * k_over_b <= rate <= 2 * k_over_b, (rate, k_over_b)
+    assert abs(errors[-1]) < math.radians(0.2), "holds the target"
 
 
 def _held_leg_errors(engine: str, physics, leg: str = "LF", held: bool = True) -> np.ndarray:

@@ -14,7 +14,11 @@ integrates the model (physics.md §2, the converged MuJoCo prototype):
   limited to ± half the play: the servo drives its own side, the link swings freely within
   the play; the measured joint angle is the link's (servo + play).
 - **Foot spring** the URDF's slide joint along the tibia with the spec's stiffness and
-  damping (spring length 0, fully extended), stopped by its joint range at the travel.
+  damping (spring length 0, fully extended), stopped by its joint range at the travel. The
+  slide gets an armature (``FOOT_SLIDE_ARMATURE_KG``), a numerical device rather than a
+  physical part: the 29.6 g foot between its spring and the nearly hard floor is the
+  model's fastest mode, and without it the walk depends on the step down to fractions of a
+  millisecond (physics.md §3.1).
 - **Contact** elliptic friction cone (isotropic for sliding feet, physics.md §3.2) with
   impratio 10 (§3.3), nearly hard (solimp 0.99, 0.99, 0.001; solref 0.02, 1: the compliance
   is the foot spring's, not the contact's), sliding friction only (condim 3, as PyBullet's
@@ -49,11 +53,19 @@ from server.backends.simulation import (
 )
 
 URDF_PATH = Path(__file__).resolve().parents[2] / "urdf" / "amosii.urdf"
+#: Inertia of each foot's slide joint beyond the foot's mass (not its weight): with it the
+#: walk converges at 2.5 ms to what the bare foot gives only at tiny steps; without it
+#: Fig. 13 S1 moves by 20 cm between 2 and 0.5 ms; with 0.1 kg, 2.5 ms is still 5 cm off
+#: (docs/simulation.md, "Convergence").
+FOOT_SLIDE_ARMATURE_KG = 0.2
 #: Friction impedance ratio of the elliptic cone (physics.md §3.3).
 IMPRATIO = 10.0
-#: Nearly hard contact: the foot spring is the compliance (physics.md §2).
-CONTACT_SOLIMP = (0.99, 0.99, 0.001, 0.5, 2.0)
-CONTACT_SOLREF = (0.02, 1.0)
+#: Nearly hard contact: the compliance is the foot spring's, not the floor's (physics.md §2).
+HARD_SOLIMP = (0.99, 0.99, 0.001, 0.5, 2.0)
+HARD_SOLREF = (0.02, 1.0)
+#: The backlash stops harder still: the light links loading them would push 0.99 0.3° past
+#: a 0.5° stop while standing; at 0.999, 0.03°.
+PLAY_SOLIMP = (0.999, 0.999, 0.001, 0.5, 2.0)
 #: Collision bits: robot geoms collide with the floor only.
 _ROBOT_BITS, _FLOOR_BITS = 1, 2
 
@@ -80,10 +92,10 @@ def _build_spec(physics: PhysicalSpec, urdf_path: Path, physics_dt_s: float, ite
     spec.worldbody.first_body().add_freejoint(name="trunk_free")
     for geom in spec.geoms:
         geom.contype, geom.conaffinity, geom.condim = _ROBOT_BITS, _FLOOR_BITS, 3
-        geom.solimp, geom.solref = CONTACT_SOLIMP, CONTACT_SOLREF
+        geom.solimp, geom.solref = HARD_SOLIMP, HARD_SOLREF
     spec.worldbody.add_geom(
         name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=(0, 0, 1), contype=_FLOOR_BITS, conaffinity=_ROBOT_BITS,
-        condim=3, solimp=CONTACT_SOLIMP, solref=CONTACT_SOLREF,
+        condim=3, solimp=HARD_SOLIMP, solref=HARD_SOLREF,
     )
     servo = servo_arrays(physics)
     for k, name in enumerate(MOTOR_NAMES):
@@ -94,7 +106,8 @@ def _build_spec(physics: PhysicalSpec, urdf_path: Path, physics_dt_s: float, ite
         if servo["backlash"][k] > 0:
             half = servo["backlash"][k] / 2
             joint.parent.add_joint(name=f"{name}_play", type=mujoco.mjtJoint.mjJNT_HINGE, pos=joint.pos,
-                                   axis=joint.axis, range=(-half, half), limited=mujoco.mjtLimited.mjLIMITED_TRUE)
+                                   axis=joint.axis, range=(-half, half), limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                                   solimp_limit=PLAY_SOLIMP, solref_limit=HARD_SOLREF)
         act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
         act.set_to_position(kp=servo["stiffness"][k])
         act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
@@ -104,7 +117,7 @@ def _build_spec(physics: PhysicalSpec, urdf_path: Path, physics_dt_s: float, ite
         joint = spec.joint(f"foot_joint_{leg}")
         _set_linear(joint, "stiffness", foot.stiffness_n_per_m)
         _set_linear(joint, "damping", foot.damping_n_s_per_m)
-        joint.springref = 0.0
+        joint.springref, joint.armature = 0.0, FOOT_SLIDE_ARMATURE_KG
         joint.range = (0.0, foot.travel_m)
     return spec
 
@@ -126,8 +139,9 @@ class MuJoCoRobot:
 
     name = "sim"
     engine = "mujoco"
-    #: Physics step: the cheapest converged (docs/simulation.md, "Convergence").
-    DEFAULT_PHYSICS_DT_S = 0.002
+    #: Physics step: the cheapest converged; at 5 ms Fig. 13 S1 moves by 5 cm against 2.5 ms
+    #: (docs/simulation.md, "Convergence").
+    DEFAULT_PHYSICS_DT_S = 0.0025
     #: Newton iterations per step at most, MuJoCo's default: it stops at MuJoCo's tolerance,
     #: usually after 2–4. Capping it at 3 moved results by up to 42 cm (physics.md §2).
     DEFAULT_SOLVER_ITERATIONS = 100

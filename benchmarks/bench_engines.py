@@ -1,0 +1,83 @@
+"""Real-time factor of every physics engine side by side, in one run (docs/simulation.md,
+"Speed"). One process, one core, each engine at its default (converged) numerics.
+
+For each engine of ``server.backends.simulation.ENGINES``, on the same walking tripod:
+controller + backend (``LocomotionController.step`` + ``apply``), the backend alone (servo
+targets, physics, observation) and bare physics stepping of the same walking model (the
+engine's own step call only, the servos keeping their last targets). Simulated seconds per
+wall second; each figure the best of ``--repeats`` rounds, the engines taking turns within a
+round, since a shared machine only ever slows a run down and slows both alike.
+
+    python benchmarks/bench_engines.py [--seconds 20] [--repeats 3] [--engine mujoco ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from controller import LocomotionController
+from server.backends.simulation import ENGINES, open_sim_robot
+
+
+def bare_stepper(robot):
+    """A function stepping ``robot``'s physics n times with nothing else (engine specific)."""
+    if robot.engine == "pybullet":
+        import pybullet
+
+        client = robot.physics_client
+        return lambda n: [pybullet.stepSimulation(physicsClientId=client) for _ in range(n)]
+    import mujoco
+
+    return lambda n: mujoco.mj_step(robot.model, robot.data, nstep=n)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per measurement")
+    parser.add_argument("--repeats", type=int, default=3, help="rounds; the fastest of each counts")
+    parser.add_argument("--engine", action="append", choices=ENGINES, help="engines to run (default: all)")
+    args = parser.parse_args()
+    engines = args.engine or list(ENGINES)
+
+    ctrl = LocomotionController(n_cpgs=3, period=4)
+    for _ in range(1200):  # into the periodic tripod, as the experiments do
+        ctrl.step()
+    robots = {e: open_sim_robot(e) for e in engines}
+    updates = int(args.seconds / robots[engines[0]].control_dt_s)
+    keys = ("full", "backend", "bare")
+    best = {e: dict.fromkeys(keys, float("inf")) for e in engines}
+
+    def timed(engine: str, key: str, fn) -> None:
+        t0 = time.perf_counter()
+        fn()
+        best[engine][key] = min(best[engine][key], time.perf_counter() - t0)
+
+    for _ in range(args.repeats):
+        commands = [ctrl.step().copy() for _ in range(updates)]
+        for engine, robot in robots.items():
+            # The controller carries on from where the last engine left it: the same tripod.
+            robot.reset(0)
+            timed(engine, "full", lambda: [robot.apply(ctrl.step()) for _ in range(updates)])
+            robot.reset(0)
+            timed(engine, "backend", lambda: [robot.apply(u) for u in commands])
+            step = bare_stepper(robot)
+            timed(engine, "bare", lambda: step(updates * robot.substeps))
+
+    sim_s = updates * robots[engines[0]].control_dt_s
+    print(f"simulated {sim_s:.0f} s per measurement, best of {args.repeats} rounds; x real time (one core)")
+    header = "| engine | physics step | solver iterations | controller + backend | backend | bare physics |"
+    print(header)
+    print("|---|---|---|---|---|---|")
+    for engine, robot in robots.items():
+        b = best[engine]
+        print(f"| {engine} | {robot.physics_dt_s * 1e3:g} ms | {robot.solver_iterations} | "
+              f"{sim_s / b['full']:.1f} | {sim_s / b['backend']:.1f} | {sim_s / b['bare']:.1f} |")
+        robot.close()
+    if len(engines) == 2:
+        a, b = engines
+        print(f"controller + backend, {b} / {a}: {best[a]['full'] / best[b]['full']:.1f}x")
+
+
+if __name__ == "__main__":
+    main()
