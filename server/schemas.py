@@ -218,6 +218,9 @@ class State(BaseModel):
     running: bool
     estop: bool
     connected: bool
+    link_lost: bool = False
+    """The link to the robot was lost while it walked, so the session paused itself (and
+    stays paused when the link is back: start again); cleared by start."""
     backend: str
     network: int
     drive: Direction
@@ -313,6 +316,9 @@ class Frame(BaseModel):
     running: bool
     estop: bool
     connected: bool
+    link_lost: bool = False
+    """The link to the robot was lost while it walked, so the session paused itself (and
+    stays paused when the link is back: start again); cleared by start."""
     cpgs: list[FrameCpg]
     motors: list[float] = Field(min_length=19, max_length=19)
     """The 19 commands of the last update, AMOSII order (controller.layout.MOTOR_NAMES)."""

@@ -73,6 +73,7 @@ class Snapshot:
     running: bool
     estop: bool
     connected: bool
+    link_lost: bool
     network: int
     drive: Direction
     cpgs: list[dict[str, Any]]
@@ -102,6 +103,7 @@ class Snapshot:
             running=self.running,
             estop=self.estop,
             connected=self.connected,
+            link_lost=self.link_lost,
             cpgs=[{k: c[k] for k in ("id", "period", "synchronized", "effective_period", "output", "mu", "converged")}
                   for c in self.cpgs],
             motors=self.motors.tolist(),
@@ -127,6 +129,7 @@ class Snapshot:
             running=self.running,
             estop=self.estop,
             connected=self.connected,
+            link_lost=self.link_lost,
             backend=backend,
             network=self.network,
             drive=self.drive,
@@ -227,6 +230,8 @@ class RobotSession:
         self._thread: threading.Thread | None = None
         self.running = False
         self.estop = False
+        self.link_lost = False
+        """The link went down while walking and the loop paused itself; cleared by start."""
         self.drive = Direction.FORWARD
         self.damage: dict[str, LegDamage | None] = {leg: None for leg in LEGS}
         self._odometry = Odometry()
@@ -366,7 +371,10 @@ class RobotSession:
         def run() -> str:
             if self.estop:
                 raise Conflict("emergency stop is latched; clear it first (DELETE /api/estop)")
+            if not self._latest.connected:
+                raise Conflict("the robot does not answer (link down); start again once it is back")
             self.running = True
+            self.link_lost = False
             return "running"
 
         return run
@@ -490,6 +498,12 @@ class RobotSession:
                 self._held = commands.copy()
                 obs = self.robot.apply(commands)
                 swing = np.asarray(self.ctrl.swing, dtype=bool)
+                if not obs.connected:
+                    # Lost link: pause, latched. When the link is back the robot holds its
+                    # posture until someone starts it again (docs/real-robot.md).
+                    log.warning("the robot's link is down: paused (start again once it is back)")
+                    self.running = False
+                    self.link_lost = True
             elif self.estop or self.robot.needs_stream:
                 # Hold the last posture: keep the servos on their last targets (paused too on
                 # a robot that stands itself without a stream; its link stays observed).
@@ -517,7 +531,7 @@ class RobotSession:
         """The last update again, with the current settings (no robot update)."""
         cpgs = self.ctrl.cpg_status()
         self._latest = dataclasses.replace(
-            self._latest, running=self.running, estop=self.estop, drive=self.drive,
+            self._latest, running=self.running, estop=self.estop, link_lost=self.link_lost, drive=self.drive,
             network=len(cpgs), cpgs=cpgs, damage=dict(self.damage))
         for tap in self._taps:
             tap(self._latest)
@@ -544,6 +558,7 @@ class RobotSession:
             running=self.running,
             estop=self.estop,
             connected=bool(obs.connected),
+            link_lost=self.link_lost,
             network=len(cpgs),
             drive=self.drive,
             cpgs=cpgs,

@@ -29,6 +29,7 @@ from server.backends.mboard_emulator import BoardEmulator, EmulatorLink
 from server.backends.mboard_protocol import MOTOR_CHANNELS, commands_from_channels, motor_frame, sensor_reply
 
 from live_server import REPO, LiveServer
+from live_server import wait_for as poll
 from test_mboard_protocol import SPEC_AT_MINUS_ONE, SPEC_CHANNEL
 
 STANDING = standing_commands()
@@ -204,7 +205,7 @@ def test_start_ramps_from_standing_to_the_walking_posture(emulator):
     robot = make_robot(link.url, start_ramp_s=ramp_s)
     try:
         assert robot.reset().connected
-        assert np.allclose(board.commands, STANDING, atol=0.01)
+        assert board.frames == 0  # a reset sends no posture; the first frames ramp from standing
         seen, before, after = [], [], []
         while not after or after[-1] - before[0] < ramp_s + 0.3:
             before.append(time.monotonic())
@@ -229,27 +230,60 @@ def test_start_ramps_from_standing_to_the_walking_posture(emulator):
         robot.close()
 
 
-def test_watchdog_sends_standing_once_and_stops_streaming(emulator):
+def ramp_distances(board, until, timeout_s: float = 5.0) -> list[float]:
+    """Distance of the board's posture from standing, sampled until ``until()``."""
+    seen, deadline = [], time.monotonic() + timeout_s
+    while not until() and time.monotonic() < deadline:
+        seen.append(float(np.abs(board.commands - STANDING).max()))
+        time.sleep(0.005)
+    return seen
+
+
+def test_watchdog_ramps_to_standing_and_stops_streaming(emulator):
     board, link = emulator
-    robot = make_robot(link.url, watchdog_timeout_s=0.3, start_ramp_s=0.3)
+    robot = make_robot(link.url, watchdog_timeout_s=0.3, start_ramp_s=0.4)
     try:
         robot.reset()
-        for _ in range(30):
+        for _ in range(40):
             robot.apply(WALKING)
             time.sleep(0.015)
         assert np.allclose(board.commands, WALKING, atol=0.01)
         frames = board.frames
-        time.sleep(0.9)
-        assert board.frames == frames + 1
+        full = np.abs(WALKING - STANDING).max()
+        seen = ramp_distances(board, lambda: np.allclose(board.commands, STANDING, atol=0.01))
         assert np.allclose(board.commands, STANDING, atol=0.01)
-        assert robot.counters["watchdog_stops"] == 1 and not robot.link_status()["streaming"]
+        # A ramp at the start ramp's rate (a frame per control period), not a jump.
+        assert any(0.2 * full < d < 0.8 * full for d in seen)
+        assert board.frames >= frames + 4
+        assert robot.counters["watchdog_stops"] == 1
+        assert wait_for(lambda: not robot.link_status()["streaming"] and not robot._standing_down, 2.0)
+        frames = board.frames
         time.sleep(0.3)
-        assert board.frames == frames + 1  # once, then silence
+        assert board.frames == frames  # then silence (sensor polls only)
         # Updates again: streaming resumes, ramping from standing instead of jumping.
         robot.apply(WALKING)
         assert np.abs(board.commands - STANDING).max() < 0.1
     finally:
         robot.close()
+
+
+def test_reset_and_close_ramp_instead_of_jumping(emulator):
+    board, link = emulator
+    robot = make_robot(link.url, start_ramp_s=0.3)
+    robot.reset()
+    for _ in range(40):
+        robot.apply(WALKING)
+        time.sleep(0.01)
+    assert np.allclose(board.commands, WALKING, atol=0.01)
+    robot.reset()
+    assert np.allclose(board.commands, WALKING, atol=0.01)  # a reset alone moves nothing
+    full = np.abs(WALKING - STANDING).max()
+    closing = threading.Thread(target=robot.close)
+    closing.start()
+    seen = ramp_distances(board, lambda: not closing.is_alive())
+    closing.join()
+    assert any(0.2 * full < d < 0.8 * full for d in seen)
+    assert np.allclose(board.commands, STANDING, atol=0.01)
 
 
 def test_close_sends_the_standing_posture(emulator):
@@ -516,12 +550,24 @@ def test_server_on_the_emulator_survives_unplug_and_estops_and_stands_on_shutdow
             time.sleep(1.0)
             assert server.process.poll() is None and not health()["connected"]
 
+            # The lost link latched a pause: plugged back in, the robot holds its posture ...
+            lost = api.get("/api/state").json()
+            assert (lost["running"], lost["link_lost"]) == (False, True)
             emulator = EmulatorProcess("--link", str(link))  # plugged back in
             assert wait_for(lambda: health()["connected"], 5.0)
+            back = poll(lambda: api.get("/api/state").json(), lambda s: s["connected"], 5.0)
+            assert (back["running"], back["link_lost"]) == (False, True)  # the reconnect shows
+            time.sleep(1.3)  # the ramp (1 s) back to the held posture
             resumed = emulator.state()
             time.sleep(1.0)
             later = emulator.state()
-            assert later["frames"] > resumed["frames"] + 5 and later["channels"] != resumed["channels"]
+            assert later["frames"] > resumed["frames"] + 5 and later["channels"] == resumed["channels"]
+            # ... until someone starts it again.
+            assert api.post("/api/start").status_code == 200
+            walking = api.get("/api/state").json()
+            assert (walking["running"], walking["link_lost"]) == (True, False)
+            time.sleep(1.0)
+            assert emulator.state()["channels"] != later["channels"]
 
             refused = api.put("/api/legs/RH/damage", json={"mode": "unpowered"})
             assert refused.status_code == 409 and "unpowered" in refused.text

@@ -8,10 +8,12 @@ Each :meth:`MBoardRobot.apply` writes one motor frame plus a sensor request and 
 joint angles: observations carry the commanded angles with ``joints_measured=False``, the foot
 sensors as contacts, ``pose=None``, and every other sensor raw and scaled in ``sensors``.
 
-Safety: after :meth:`reset` (and whenever streaming restarts) the posture ramps from what the
-board last received to the commanded one over ``start_ramp_s``; a watchdog sends the standing
-posture once and stops streaming when ``apply`` has not been called for
-``watchdog_timeout_s``; :meth:`close` sends the standing posture.
+Safety: every posture change is a ramp, blended linearly over ``start_ramp_s`` from the
+posture the board last received: when streaming (re)starts (after :meth:`reset`, a
+reconnect, the watchdog), and when the driver stands the robot on its own: the watchdog,
+when ``apply`` has not been called for ``watchdog_timeout_s``, ramps to the standing posture
+and stops streaming; :meth:`close` ramps to it before releasing the port. :meth:`reset`
+sends no posture: the next ``apply`` ramps from where the board is.
 
 Faults (port vanished, read timeout, garbage or short replies) never raise out of ``apply``:
 the observation says ``connected=False`` and the port is reopened with exponential backoff.
@@ -109,6 +111,8 @@ class MBoardRobot:
         self._streaming = False
         self._ramp_from = self._standing.copy()
         self._ramp_start = 0.0
+        self._standing_down = False
+        """The watchdog is ramping the robot to its standing posture."""
         self._last_apply = time.monotonic()
         self._last_exchange = time.monotonic()
         self._refusing = False
@@ -127,16 +131,18 @@ class MBoardRobot:
     # --- Robot protocol ------------------------------------------------------------------
 
     def reset(self, seed: int | None = None) -> Observation:
-        """Send the standing posture and restart the clock; the next ``apply`` ramps from it.
+        """Restart the clock and read the sensors; no posture is sent (no jump): the next
+        ``apply`` ramps from where the board is to what it is given.
 
         The seed is ignored: a real robot is not reproducible."""
         with self._lock:
             self._check_open()
             self._t0 = time.monotonic()
             self._streaming = False
+            self._standing_down = False
             reading = None
             if self._open_port(force=True):
-                reading = self._exchange(self._standing)
+                reading = self._exchange(None)
             return self._observation(reading)
 
     def apply(self, commands: np.ndarray) -> Observation:
@@ -153,8 +159,8 @@ class MBoardRobot:
             if self._open_port(force=False):
                 if not self._streaming:
                     self._streaming = True
-                    self._ramp_from = self._board_posture.copy()
-                    self._ramp_start = now
+                    self._standing_down = False
+                    self._start_ramp(now)
                 reading = self._exchange(self._ramped(self._with_damage(target), now))
             self._last_apply = time.monotonic()
             return self._observation(reading)
@@ -172,14 +178,17 @@ class MBoardRobot:
             self._damage[leg] = mode
 
     def close(self) -> None:
-        """Send the standing posture once, stop the watchdog, release the port (idempotent)."""
+        """Ramp to the standing posture, stop the watchdog, release the port (idempotent)."""
         if self._closed.is_set():
             return
         self._closed.set()
         self._watchdog.join()
         with self._lock:
             if self._port.is_open:
-                self._send_standing("closing")
+                log.info("MBoard: standing up before the port is released")
+                self._start_ramp(time.monotonic())
+                while self._port.is_open and self._stand_step(time.monotonic()):
+                    time.sleep(self.control_dt_s)
             self._close_port()
 
     # --- status --------------------------------------------------------------------------
@@ -225,6 +234,15 @@ class MBoardRobot:
                 out[CTR][i] = CTR_LIFTED_COMMAND
                 out[FTI][i] = self._standing[FTI][i]
         return out
+
+    def _start_ramp(self, now: float) -> None:
+        self._ramp_from = self._board_posture.copy()
+        self._ramp_start = now
+
+    def _stand_step(self, now: float) -> bool:
+        """One frame of the ramp to standing; True while it has further to go."""
+        self._exchange(self._ramped(self._standing, now))
+        return now - self._ramp_start < self.start_ramp_s
 
     def _ramped(self, target: np.ndarray, now: float) -> np.ndarray:
         if self.start_ramp_s == 0:
@@ -302,27 +320,22 @@ class MBoardRobot:
         except LINK_ERRORS:
             pass  # the port is gone already; nothing left to release
 
-    def _send_standing(self, why: str) -> None:
-        log.info("MBoard: sending the standing posture (%s)", why)
-        try:
-            self._port.write(motor_frame(self._standing))
-            self._port.flush()
-            self._board_posture = self._standing.copy()
-            self.counters["frames"] += 1
-        except LINK_ERRORS as e:
-            self._fault(e)
-
     def _watch(self) -> None:
-        while not self._closed.wait(self.watchdog_timeout_s / 5):
+        # While it stands the robot up it sends a frame per control period, else it looks
+        # five times per watchdog timeout.
+        while not self._closed.wait(self.control_dt_s if self._standing_down else self.watchdog_timeout_s / 5):
             with self._lock:
                 now = time.monotonic()
                 if self._streaming and now - self._last_apply > self.watchdog_timeout_s:
                     self.counters["watchdog_stops"] += 1
-                    log.warning("MBoard: no update for %.2f s; standing and stopping the stream",
+                    log.warning("MBoard: no update for %.2f s; standing up and stopping the stream",
                                 self.watchdog_timeout_s)
                     self._streaming = False
-                    if self._port.is_open:
-                        self._send_standing("watchdog")
+                    self._standing_down = True
+                    self._start_ramp(now)
+                if self._standing_down:
+                    if self._open_port(force=False):
+                        self._standing_down = self._stand_step(now)
                 elif not self._streaming and now - self._last_exchange > self.watchdog_timeout_s:
                     # Not streaming (paused, stopped): poll the sensors only, so that
                     # ``connected`` stays true to the link and a replugged board is found.
