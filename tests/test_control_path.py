@@ -2,13 +2,18 @@
 ``--speed max`` with 10 recordings and 30 WebSocket + 30 REST readers, and a REST e-stop is
 acknowledged and shows in telemetry within 100 ms, ``GET /api/state`` p99 stays within
 100 ms; at speed 1 under the same load the loop's start jitter p99 stays within 5 ms.
-The measurement is tests/control_path.py (also benchmarks/bench_control_path.py)."""
+The measurement is tests/control_path.py (also benchmarks/bench_control_path.py).
+The robot process never outlives the server."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 from control_path import measure
-from live_server import LiveServer
+from live_server import LiveServer, wait_for
+
+from server.robot_process import PROCESS_NAME
 
 
 @pytest.mark.parametrize("speed", ["max", "1"])
@@ -21,3 +26,26 @@ def test_estop_and_state_answer_in_time_under_load(tmp_path, speed):
     assert r["state_ms_p99"] <= 100, r
     if speed == "1":
         assert r["loop_jitter_ms_p99"] <= 5, r
+
+
+def test_the_robot_process_ends_with_the_server(tmp_path):
+    server = LiveServer(tmp_path).start()
+    try:
+        robot = wait_for(lambda: robot_processes(server.process.pid), bool, 10)
+        assert len(robot) == 1
+    finally:
+        server.kill()  # kill -9: no shutdown, the robot process only sees its pipe close
+    assert wait_for(lambda: Path(f"/proc/{robot[0]}").exists(), lambda alive: not alive, 15) is False
+
+
+def robot_processes(server_pid: int) -> list[int]:
+    """The server's children named as the robot process."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            ppid = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+            if ppid == server_pid and (stat.parent / "comm").read_text().strip() == PROCESS_NAME:
+                found.append(int(stat.parent.name))
+        except (OSError, ValueError):
+            continue
+    return found
