@@ -8,6 +8,9 @@ lie on the floor. Every node is created once; each frame is one atomic batch of 
 updates, written by this module's own thread from the session's latest update, so the loop
 thread never waits for the 3D view.
 
+While a page replays a recording, a translucent amber ghost shows the replayed update (PUT
+/api/view3d/replay) and the camera follows it.
+
 The view is embedded in the dashboard, so it shows the robot and none of viser's chrome:
 no logo, the control panel minimized (the camera switch is the dashboard's, PUT
 /api/view3d), viser's own "software rendering" notice withdrawn (the dashboard words it).
@@ -17,6 +20,7 @@ from __future__ import annotations
 
 import logging
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -53,6 +57,10 @@ REFERENCE_RGB = (0.2, 0.7, 0.3)
 #: top view draws feet the same way).
 CONTACT_RGB = (0.09, 0.64, 0.29)
 CONTACT_RADIUS_M = 0.022
+#: The replayed robot: translucent amber, the dashboard's replay colour.
+REPLAY_RGBA = (0.96, 0.62, 0.04, 0.5)
+#: A replay ghost not posed for this long is hidden (its page closed without a word), s.
+REPLAY_TIMEOUT_S = 15.0
 #: Trace length in points; the trace keeps the most recent ones.
 TRACE_POINTS = 2000
 #: Minimum distance between two trace points, m (a path, not a pile of samples).
@@ -152,6 +160,48 @@ def _leg_of(mesh_name: str) -> str | None:
     return None
 
 
+class PosedRobot:
+    """One AMOSII model in the scene: a root frame at the body pose, the URDF's meshes, and
+    its revolute joints posed by a few numpy operations per frame.
+
+    ViserUrdf.update_cfg recomputes every joint (fixed ones too) through the full kinematics
+    and a matrix-to-quaternion per joint, which costs tens of ms per frame on a busy machine
+    and holds the GIL against the control loop. A revolute joint's frame only turns about its
+    axis: its position is constant and its orientation is origin * rotation(axis, q).
+    """
+
+    def __init__(self, server: viser.ViserServer, urdf: yourdfpy.URDF, root: str,
+                 rgb: tuple[float, ...]):
+        self.root = server.scene.add_frame(root, show_axes=False)
+        self.urdf = ViserUrdf(server, urdf, root_node_name=root, mesh_color_override=rgb)
+        self.urdf.update_cfg(np.zeros(len(urdf.actuated_joint_names)))  # fixed joints, once
+        frames, origins, axes, index = [], [], [], []
+        # ViserUrdf keeps one frame per joint, in joint_map order (viser 1.1).
+        for joint, frame in zip(urdf.joint_map.values(), self.urdf._joint_frames):
+            if joint.type not in ("revolute", "continuous"):
+                continue
+            origin = np.eye(4) if joint.origin is None else joint.origin
+            frames.append(frame)
+            origins.append(tf.SO3.from_matrix(origin[:3, :3]).wxyz)
+            axes.append(np.asarray(joint.axis, dtype=float) / np.linalg.norm(joint.axis))
+            # Angle source: the 18 leg joints (LEG_JOINT_NAMES order), then BJ.
+            index.append(LEG_JOINT_NAMES.index(joint.name) if joint.name in LEG_JOINT_NAMES else 18)
+        self._frames = frames
+        self._origin_wxyz = np.array(origins)
+        self._axes = np.array(axes)
+        self._index = np.array(index)
+
+    def pose(self, angles: np.ndarray, body: np.ndarray | None) -> None:
+        """19 joint angles (LEG_JOINT_NAMES, then BJ) and the body pose (x, y, z, roll, pitch, yaw)."""
+        half = angles[self._index] / 2.0
+        rotation = np.column_stack([np.cos(half), np.sin(half)[:, None] * self._axes])
+        for frame, wxyz in zip(self._frames, _quat_mul(self._origin_wxyz, rotation)):
+            frame.wxyz = wxyz
+        if body is not None:
+            self.root.position = body[:3]
+            self.root.wxyz = tf.SO3.from_rpy_radians(*body[3:]).wxyz
+
+
 class RobotScene:
     """Owns the viser server and keeps its scene in step with the session."""
 
@@ -171,15 +221,19 @@ class RobotScene:
         scene = self.server.scene
         scene.set_up_direction("+z")
         scene.add_grid("/floor", width=6.0, height=6.0, cell_size=0.1, position=(1.5, 0.0, 0.0))
-        self.root = scene.add_frame("/amosii", show_axes=False)
-        urdf = yourdfpy.URDF.load(URDF_PATH)
-        self.urdf = ViserUrdf(self.server, urdf, root_node_name="/amosii", mesh_color_override=HEALTHY_RGB)
-        self._init_joint_poses(urdf)
+        self._urdf_model = urdf = yourdfpy.URDF.load(URDF_PATH)
+        self.robot = PosedRobot(self.server, urdf, "/amosii", HEALTHY_RGB)
+        self.urdf = self.robot.urdf
         self.camera_offset = framing_distance(standing_corners(urdf)) * CAMERA_DIRECTION
         self.server.initial_camera.fov = CAMERA_FOV_RAD
         self.server.initial_camera.position = self.camera_offset
         self.server.initial_camera.look_at = (0.0, 0.0, 0.0)
         self._contacts = self._add_contact_markers()
+        self._replay: PosedRobot | None = None
+        self._replay_lock = threading.Lock()
+        self._replay_seen = 0.0
+        """time.monotonic() of the last replayed pose; the ghost goes after REPLAY_TIMEOUT_S."""
+        self.replay_source: object = None
         self._contact_shown: list[bool | None] = [None] * len(LEGS)
         self._leg_meshes = {leg: [m for m in self.urdf._meshes if _leg_of(m.name) == leg] for leg in LEGS}
         self._colours = {leg: None for leg in LEGS}
@@ -191,32 +245,6 @@ class RobotScene:
         self.server.on_client_connect(self._on_connect)
         self._thread = threading.Thread(target=self._run, name="viser-scene", daemon=True)
         self._thread.start()
-
-    def _init_joint_poses(self, urdf: yourdfpy.URDF) -> None:
-        """Precompute the revolute joints' frames for :meth:`_pose_joints`.
-
-        ViserUrdf.update_cfg recomputes every joint (fixed ones too) through the full
-        kinematics and a matrix-to-quaternion per joint, which costs tens of ms per frame
-        on a busy machine and holds the GIL against the control loop. A revolute joint's
-        frame only turns about its axis: its position is constant and its orientation is
-        origin * rotation(axis, q), a few numpy operations for all joints at once.
-        """
-        self.urdf.update_cfg(np.zeros(len(urdf.actuated_joint_names)))  # fixed joints, once
-        frames, origins, axes, index = [], [], [], []
-        # ViserUrdf keeps one frame per joint, in joint_map order (viser 1.1).
-        for joint, frame in zip(urdf.joint_map.values(), self.urdf._joint_frames):
-            if joint.type not in ("revolute", "continuous"):
-                continue
-            origin = np.eye(4) if joint.origin is None else joint.origin
-            frames.append(frame)
-            origins.append(tf.SO3.from_matrix(origin[:3, :3]).wxyz)
-            axes.append(np.asarray(joint.axis, dtype=float) / np.linalg.norm(joint.axis))
-            # Angle source: the 18 leg joints (LEG_JOINT_NAMES order), then BJ.
-            index.append(LEG_JOINT_NAMES.index(joint.name) if joint.name in LEG_JOINT_NAMES else 18)
-        self._joint_frames = frames
-        self._joint_origin_wxyz = np.array(origins)
-        self._joint_axes = np.array(axes)
-        self._joint_index = np.array(index)
 
     def _add_contact_markers(self) -> list:
         """One sphere per foot, a child of the foot's frame (LEGS order)."""
@@ -230,11 +258,28 @@ class RobotScene:
         # the embedding page; the dashboard says it once in its own words (web/js/main.js).
         client._websock_connection.queue_message(RemoveNotificationMessage(VISER_SOFTWARE_GL_NOTICE))
 
-    def _pose_joints(self, angles: np.ndarray) -> None:
-        half = angles[self._joint_index] / 2.0
-        rotation = np.column_stack([np.cos(half), np.sin(half)[:, None] * self._joint_axes])
-        for frame, wxyz in zip(self._joint_frames, _quat_mul(self._joint_origin_wxyz, rotation)):
-            frame.wxyz = wxyz
+    def show_replay(self, angles: np.ndarray, body: np.ndarray | None, source: object = None) -> None:
+        """Pose the replay ghost (created at its first use): a recorded update beside the live
+        robot, followed by the camera while it is shown. ``source`` says which (the API's)."""
+        with self._replay_lock:
+            self.replay_source = source
+            if self._replay is None:
+                self._replay = PosedRobot(self.server, self._urdf_model, "/replay", REPLAY_RGBA)
+            with self.server.atomic():
+                self._replay.pose(angles, body)
+                self._replay.root.visible = True
+            self._replay_seen = time.monotonic()
+
+    def hide_replay(self) -> None:
+        with self._replay_lock:
+            if self._replay is not None:
+                self._replay.root.visible = False
+            self._replay_seen = 0.0
+            self.replay_source = None
+
+    @property
+    def replaying(self) -> bool:
+        return self._replay_seen > 0.0
 
     @staticmethod
     def _reference_segment(reset_pose: np.ndarray | None) -> np.ndarray:
@@ -252,6 +297,8 @@ class RobotScene:
     def _run(self) -> None:
         last: Snapshot | None = None
         while not self._stop.wait(self.period_s):
+            if self.replaying and time.monotonic() - self._replay_seen > REPLAY_TIMEOUT_S:
+                self.hide_replay()  # the replaying page went away without saying so
             snapshot = self.session.latest
             if snapshot is last:
                 continue
@@ -265,7 +312,7 @@ class RobotScene:
         """One atomic update of the scene from one session update."""
         angles = np.append(s.joints, commands_to_joint_angles(s.motors)[18])
         with self.server.atomic():
-            self._pose_joints(angles)
+            self.robot.pose(angles, s.pose)
             for leg in LEGS:
                 mode = s.damage[leg]
                 if mode != self._colours[leg]:
@@ -280,8 +327,6 @@ class RobotScene:
             if s.pose is None:
                 return
             position = s.pose[:3]
-            self.root.position = position
-            self.root.wxyz = tf.SO3.from_rpy_radians(*s.pose[3:]).wxyz
             if s.reset_pose is not self._reference_from:
                 # A reset: start a new path and move the reference line to the new start.
                 self._reference_from = s.reset_pose
@@ -290,6 +335,9 @@ class RobotScene:
             if self.trace.add(position[:2]):
                 self._trace_handle.points = self.trace.segments()
             if self.follow:
+                with self._replay_lock:
+                    if self.replaying:
+                        position = self._replay.root.position
                 for client in self.server.get_clients().values():
                     # A tab closed since get_clients(): the write is never delivered, and
                     # that is all it is (no warning for it).

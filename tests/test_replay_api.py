@@ -15,7 +15,8 @@ from server.settings import Settings
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     """A server (unpaced) with one finished recording of 2 s robot time across a reset."""
-    settings = Settings(data_dir=tmp_path_factory.mktemp("replay"), viser_port=None, speed=None, allowed_hosts=("testserver",))
+    settings = Settings(data_dir=tmp_path_factory.mktemp("replay"), viser_port=None, speed=None,
+                        allowed_hosts=("testserver",))
     with TestClient(create_app(settings)) as client:
         client.put("/api/legs/RH/damage", json={"mode": "ctr_locked"}).raise_for_status()
         client.post("/api/start").raise_for_status()

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yourdfpy
 from fastapi.testclient import TestClient
-from live_server import free_port
+from live_server import free_port, wait_for
 
 from server.app import create_app
 from server.scene import (CAMERA_DIRECTION, URDF_PATH, RobotScene, framing_distance, standing_corners,
@@ -50,11 +50,39 @@ def test_foot_markers_are_filled_on_the_ground_and_wire_in_the_air(scene):
 
 def test_the_follow_switch_is_a_rest_setting(tmp_path):
     with TestClient(create_app(Settings(data_dir=tmp_path, viser_port=free_port(), allowed_hosts=("testserver",)))) as client:
-        assert client.get("/api/view3d").json() == {"follow": True}
-        assert client.put("/api/view3d", json={"follow": False}).json() == {"follow": False}
+        assert client.get("/api/view3d").json() == {"follow": True, "replay": None}
+        assert client.put("/api/view3d", json={"follow": False}).json() == {"follow": False, "replay": None}
         assert client.app.state.scene.follow is False
-        assert client.get("/api/view3d").json() == {"follow": False}
+        assert client.get("/api/view3d").json()["follow"] is False
         assert client.put("/api/view3d", json={"follow": 1}).status_code == 422  # a bool, strictly
     with TestClient(create_app(Settings(data_dir=tmp_path, viser_port=None, allowed_hosts=("testserver",)))) as client:
         response = client.get("/api/view3d")
         assert response.status_code == 404 and "--no-viser" in response.json()["detail"]
+
+
+def test_a_replayed_update_is_a_ghost_the_camera_follows(scene):
+    angles = np.zeros(19)
+    scene.show_replay(angles, np.array([0.5, -0.2, 0.1, 0.0, 0.0, 0.3]))
+    assert scene.replaying and scene._replay.root.visible
+    assert np.allclose(scene._replay.root.position, (0.5, -0.2, 0.1))
+    scene.hide_replay()
+    assert not scene.replaying and not scene._replay.root.visible
+
+
+def test_the_replay_ghost_over_rest(tmp_path):
+    settings = Settings(data_dir=tmp_path, viser_port=free_port(), speed=None, allowed_hosts=("testserver",))
+    with TestClient(create_app(settings)) as client:
+        client.post("/api/start").raise_for_status()
+        rec = client.post("/api/recordings", json={}).json()
+        wait_for(lambda: client.get(f"/api/recordings/{rec['id']}").json()["rows"], lambda n: n > 5, 30)
+        client.delete(f"/api/recordings/{rec['id']}").raise_for_status()
+        shown = {"recording": rec["id"], "row": 3}
+        assert client.put("/api/view3d/replay", json=shown).json() == shown
+        scene = client.app.state.scene
+        assert scene.replaying and client.get("/api/view3d").json()["replay"] == shown
+        frame = client.get(f"/api/recordings/{rec['id']}/frames", params={"start": 3, "count": 1}).json()["frames"][0]
+        assert np.allclose(scene._replay.root.position, [frame["pose"][k] for k in "xyz"])
+        assert client.put("/api/view3d/replay", json={**shown, "row": 10**6}).status_code == 404
+        assert client.put("/api/view3d/replay", json={**shown, "recording": "nope"}).status_code == 404
+        assert client.delete("/api/view3d/replay").status_code == 204
+        assert not scene.replaying and client.get("/api/view3d").json()["replay"] is None

@@ -79,3 +79,30 @@ def test_closing_a_3d_tab_while_the_camera_follows_warns_nothing(browser, server
         page.close()
     time.sleep(1.5)
     assert "closed connection" not in server.output()
+
+
+def view_state(server: LiveServer) -> dict:
+    return httpx.get(server.url + "/api/view3d", timeout=5).json()
+
+
+def test_a_replay_shows_its_robot_in_the_3d_view(browser, server):
+    with server.client() as api:
+        api.post("/api/reset").raise_for_status()  # the replayed walk starts where the live one has left
+        rec = api.post("/api/recordings", json={"name": "for the 3D view"}).json()
+        wait_for(lambda: api.get(f"/api/recordings/{rec['id']}").json()["rows"], lambda n: n > 60, 30, 0.2)
+        api.delete(f"/api/recordings/{rec['id']}").raise_for_status()
+    page, problems = open_dashboard(browser, server, view3d=True)
+    expect(page.frame_locator("#viser").locator("canvas").first).to_be_visible(timeout=20_000)
+    page.get_by_role("tab", name="Experiments").click()
+    page.get_by_role("button", name="Replay for the 3D view").click()
+    assert wait_for(lambda: view_state(server)["replay"], lambda r: r == {"recording": rec["id"], "row": 0})
+    page.wait_for_function("window.dashboard.liveFrame.odometry.distance_m > 0.4", timeout=30_000)
+    page.locator("#replay-scrub").fill("50")
+    assert wait_for(lambda: view_state(server)["replay"], lambda r: r and r["row"] == 50)["row"] == 50
+    page.mouse.move(0, 0)
+    time.sleep(6)  # the viewer, hidden on the Experiments tab, catches up with the scene
+    page.locator(".view3d").screenshot(path=str(DOCS / "replay3d.png"))
+    page.get_by_role("button", name="Back to live").click()
+    assert wait_for(lambda: view_state(server)["replay"], lambda r: r is None) is None
+    problems.assert_none()
+    page.close()

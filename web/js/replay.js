@@ -2,7 +2,8 @@
 // diagram) with play/pause, speed and a scrub bar. The recording is read in bounded pages
 // (GET /api/recordings/{id}/frames) plus one thinned path (…/path), so a long recording never
 // sits in the page at once. The live robot is untouched: the top bar (run control, e-stop)
-// and the 3D view stay live, the live controls are inert until the replay is left.
+// stays live, the live controls are inert until the replay is left, and the 3D view shows
+// the replayed update as a translucent amber ghost beside the live robot.
 
 import { FrameHistory } from "./history.js";
 
@@ -58,12 +59,16 @@ export class Replay {
     document.body.dataset.replay = "on";
     for (const el of document.querySelectorAll("[data-live-only]")) el.inert = true;
     this.app.showLive();
+    // The server drops a ghost not posed for 15 s (a page closed mid-replay): keep it posed.
+    this.keepGhost = setInterval(() => this.showIn3d(), 5000);
     await this.seek(0);
   }
 
   close() {
     this.pause();
     this.active = false;
+    clearInterval(this.keepGhost);
+    if (this.has3d()) this.app.api("DELETE", "/api/view3d/replay").catch(() => null);
     this.bar.hidden = true;
     this.pages.clear();
     delete document.body.dataset.replay;
@@ -124,10 +129,27 @@ export class Replay {
     this.app.history = history;
     this.app.frame = frame;
     this.app.renderFrame();
+    this.showIn3d();
     this.scrub.value = String(i);
     $("replay-pos").textContent = `t ${frame.t.toFixed(1)} s · update ${frame.step} · row ${i + 1} of ${this.rows}`;
     const next = Math.floor(i / PAGE_ROWS) + 1;
     if (i % PAGE_ROWS > PAGE_ROWS - CONTEXT_ROWS / 2 && next * PAGE_ROWS < this.rows) this.page(next);  // read ahead
+  }
+
+  has3d() { return !!this.app.config && this.app.config.viser_port !== null; }
+
+  // The 3D view shows the replayed update as a ghost robot (PUT /api/view3d/replay): one
+  // request in flight at a time, the newest row next.
+  showIn3d() {
+    if (!this.active || !this.has3d()) return;
+    this.ghostRow = this.index;
+    if (this.ghostBusy) return;
+    this.ghostBusy = true;
+    const row = this.ghostRow;
+    this.app.api("PUT", "/api/view3d/replay", { recording: this.rec.id, row }).catch(() => null).finally(() => {
+      this.ghostBusy = false;
+      if (this.ghostRow !== row) this.showIn3d();
+    });
   }
 
   toggle() { if (this.playing) this.pause(); else this.play(); }
