@@ -11,7 +11,7 @@ from __future__ import annotations
 import enum
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from controller import GAIT_NAMES
 from controller.layout import LEGS, MOTOR_NAMES
@@ -54,20 +54,9 @@ DamageMode = LegDamage
 
 
 class Strict(BaseModel):
-    """Request bodies: unknown fields are an error (422 naming the field), and so is a value
-    of the wrong JSON type (no ``true`` for a number, no ``"yes"`` for a boolean)."""
+    """Request bodies: unknown fields are an error (422 naming the field)."""
 
-    model_config = ConfigDict(extra="forbid", strict=True)
-
-
-def _not_a_bool(value: Any) -> Any:
-    if isinstance(value, bool):
-        raise ValueError("must be a number, not true or false")
-    return value
-
-
-NotBool = BeforeValidator(_not_a_bool)
-"""For ``Literal`` numbers, which match ``true`` to 1 even in strict mode."""
+    model_config = ConfigDict(extra="forbid")
 
 
 # --- requests --------------------------------------------------------------------------
@@ -76,15 +65,15 @@ NotBool = BeforeValidator(_not_a_bool)
 class CpgPatch(Strict):
     """``PATCH /api/cpgs/{id}``. An absent field is left as it is; ``period: null`` = chaos."""
 
-    model_config = ConfigDict(json_schema_extra={"minProperties": 1})
-
     period: Period | None = None
-    synchronized: bool = None  # type: ignore[assignment]  # absent: left as it is; null is refused
+    synchronized: bool | None = None
 
     @model_validator(mode="after")
     def _not_empty(self) -> CpgPatch:
         if not self.model_fields_set & {"period", "synchronized"}:
             raise ValueError("give period and/or synchronized")
+        if "synchronized" in self.model_fields_set and self.synchronized is None:
+            raise ValueError("synchronized must be true or false")
         return self
 
     @property
@@ -95,7 +84,7 @@ class CpgPatch(Strict):
 class NetworkPut(Strict):
     """``PUT /api/network``: how many CPGs drive the legs (amosii.md §5)."""
 
-    cpgs: Annotated[Literal[1, 3, 6], NotBool]
+    cpgs: Literal[1, 3, 6]
 
 
 class GaitPost(Strict):
@@ -135,7 +124,7 @@ class ExperimentCreate(BaseModel):
     """``POST /api/experiments``. Fields beyond name/trials/seed/settings are custom
     settings too and are merged into ``settings``."""
 
-    model_config = ConfigDict(extra="allow", strict=True)
+    model_config = ConfigDict(extra="allow")
 
     name: ExperimentName
     trials: int = Field(default=3, ge=1, le=100)
@@ -487,12 +476,12 @@ class CompensateCreate(Strict):
 
     damage: Annotated[dict[LegName, DamageMode], Field(min_length=1)] | None = None
     """None = the live robot's current damage."""
-    cpgs: Annotated[Literal[3, 6], NotBool] = 3
+    cpgs: Literal[3, 6] = 3
     method: CompensationMethod = CompensationMethod.AUTO
     budget: Annotated[int, Field(ge=2, le=2000)] | None = None
     """Trials for sa/tpe (None = their default); the exhaustive search measures the whole space."""
     seed: int = Field(default=0, ge=0, le=2**31 - 1)
-    base_period: Annotated[Literal[4, 5, 6, 8, 9], NotBool] | None = None
+    base_period: Literal[4, 5, 6, 8, 9] | None = None
     """The uncompensated gait period; None = the live master's."""
     settings: dict[str, Any] = Field(default_factory=dict)
     """TrialSettings fields of every trial (distance_m, settle_s, warmup_updates, ...), but not
