@@ -9,11 +9,13 @@ from pathlib import Path
 
 from controller import LEGS
 from server.backends.base import LegDamage
+from server.backends.simulation import ENGINES
 
 
 def run(args: argparse.Namespace) -> int:
     from server.compensation import compensate
     from server.compensation.report import write_report
+    from server.experiments import TrialSettings
 
     legs = [leg.strip().upper() for leg in args.damage.split(",") if leg.strip()]
     unknown = [leg for leg in legs if leg not in LEGS]
@@ -28,11 +30,13 @@ def run(args: argparse.Namespace) -> int:
     result = compensate(
         {leg: args.mode for leg in legs}, n_cpgs=args.cpgs, method=args.method, base_period=args.period,
         budget=args.budget, seed=args.seed, workers=args.workers, ray_address=args.ray, progress=progress,
+        base=TrialSettings(engine=args.engine),
     )
     print(file=sys.stderr)
     data = result.to_dict()
     before, after = data["before"], data["after"]
-    print(f"damage {', '.join(f'{leg} {mode}' for leg, mode in data['damage'].items())}; {data['n_cpgs']} CPGs; {data['method']}")
+    print(f"damage {', '.join(f'{leg} {mode}' for leg, mode in data['damage'].items())}; {data['n_cpgs']} CPGs; "
+          f"{data['method']}; engine {args.engine}")
     print(f"best setting  {data['best']['label']}  (periods {data['best']['periods']}, synchronized {data['best']['synchronized']})")
     for name, walk in (("uncompensated", before), ("compensated", after)):
         dev = walk["lateral_deviation_m"]
@@ -62,6 +66,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="auto: exhaustive for 3 CPGs, tpe for 6")
     p.add_argument("--period", type=int, default=4, choices=(4, 5, 6, 8, 9), help="the uncompensated gait period")
     p.add_argument("--budget", type=int, default=None, help="trials for sa/tpe")
+    p.add_argument("--engine", choices=ENGINES, default=ENGINES[0],
+                   help=f"physics engine of the trials (default {ENGINES[0]}; docs/simulation.md)")
     p.add_argument("--seed", type=int, default=0, help="seed of the trials' perturbations and of sa/tpe (default 0)")
     p.add_argument("--workers", type=int, default=2, help="local worker processes (or Ray CPUs with --ray local)")
     p.add_argument("--ray", default=None, metavar="ADDRESS", help="run trials as Ray tasks: auto, host:port, or local")

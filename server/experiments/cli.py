@@ -8,7 +8,10 @@ import sys
 from pathlib import Path
 
 from server.backends.simulation import ENGINES
+from server.experiments.cross_engine import run_cross_engine
 from server.experiments.runner import EXPERIMENTS, run_experiment
+#: ``--engine`` value that runs every engine (server.experiments.cross_engine).
+BOTH = "both"
 
 
 def register(subparsers) -> None:
@@ -25,7 +28,9 @@ def register(subparsers) -> None:
     parser.add_argument("--distance", type=float, default=None, help="target distance, m (default 2.0)")
     parser.add_argument("--max-time", type=float, default=None, help="time limit per trial, s (default 300)")
     parser.add_argument("--settings", type=str, default=None, help="JSON settings for the custom experiment")
-    parser.add_argument("--engine", choices=ENGINES, default=None, help=f"physics engine (default {ENGINES[0]})")
+    parser.add_argument("--engine", choices=[*ENGINES, BOTH], default=None,
+                        help=f"physics engine (default {ENGINES[0]}); {BOTH}: every engine on the same seeds, "
+                             "side by side with the paper (OUT/NAME_engines.md, .csv, .png)")
     parser.add_argument("--sim", type=str, default=None,
                         help='JSON numerics for every condition, e.g. \'{"physics_dt_s": 0.001, "solver_iterations": 40}\' '
                              "(default: the engine's converged defaults; docs/simulation.md)")
@@ -45,9 +50,17 @@ def main(args: argparse.Namespace) -> int:
         for name in ("sim", "physics"):
             if getattr(args, name) is not None:
                 overrides[name] = json.loads(getattr(args, name))
-        if args.engine is not None:
+        if args.engine not in (None, BOTH):
             overrides["engine"] = args.engine
         settings = json.loads(args.settings) if args.settings else None
+        if args.engine == BOTH:
+            _, table = run_cross_engine(
+                args.name, trials=args.trials, seed=args.seed, settings=settings, out_dir=args.out,
+                workers=args.workers, overrides=overrides or None, progress=lambda done, total: print(f"\r{done}/{total} trials", end="", file=sys.stderr, flush=True),
+            )
+            print(file=sys.stderr)
+            print(table)
+            return 0
         result = run_experiment(
             args.name, trials=args.trials, seed=args.seed, settings=settings, out_dir=args.out,
             workers=args.workers, overrides=overrides or None,
