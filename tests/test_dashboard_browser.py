@@ -31,9 +31,9 @@ def test_a_page_opened_mid_walk_shows_the_whole_path_since_reset(browser, server
     page, problems = open_dashboard(browser, server)
     try:
         page.wait_for_function("window.dashboard.history.path.length > 20", timeout=5_000)
-        path = page.evaluate("window.dashboard.history.path")
+        # The path and the pose of one moment (one evaluate: no frame lands in between).
+        path, here = page.evaluate("[window.dashboard.history.path, window.dashboard.frame.pose]")
         assert math.dist(path[0], origin) < 1e-3  # where the robot was reset, not where the page opened
-        here = page.evaluate("window.dashboard.frame.pose")
         assert math.dist(path[-1], (here["x"], here["y"])) < 0.05
         problems.assert_none()
     finally:
