@@ -11,7 +11,7 @@ from __future__ import annotations
 import enum
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
 from controller import GAIT_NAMES
 from controller.layout import LEGS, MOTOR_NAMES
@@ -54,9 +54,25 @@ DamageMode = LegDamage
 
 
 class Strict(BaseModel):
-    """Request bodies: unknown fields are an error (422 naming the field)."""
+    """Request bodies: unknown fields are an error (422 naming the field). Their numbers and
+    booleans are strict too (``SInt``, ``SFloat``, ``SBool``, ``NotBool``): no ``true`` for a
+    number, no ``"yes"`` for a boolean, no ``"2"`` for 2."""
 
     model_config = ConfigDict(extra="forbid")
+
+
+def _not_a_bool(value: Any) -> Any:
+    if isinstance(value, bool):
+        raise ValueError("must be a number, not true or false")
+    return value
+
+
+SInt = Annotated[int, Field(strict=True)]
+SFloat = Annotated[float, Field(strict=True)]
+"""An integer is a float too; ``true`` and strings are not."""
+SBool = Annotated[bool, Field(strict=True)]
+NotBool = BeforeValidator(_not_a_bool)
+"""For ``Literal`` numbers, which match ``true`` to 1 even in strict mode."""
 
 
 # --- requests --------------------------------------------------------------------------
@@ -65,15 +81,15 @@ class Strict(BaseModel):
 class CpgPatch(Strict):
     """``PATCH /api/cpgs/{id}``. An absent field is left as it is; ``period: null`` = chaos."""
 
-    period: Period | None = None
-    synchronized: bool | None = None
+    model_config = ConfigDict(json_schema_extra={"minProperties": 1})
+
+    period: Annotated[Period, Field(strict=True)] | None = None
+    synchronized: SBool = None  # type: ignore[assignment]  # absent: left as it is; null is refused
 
     @model_validator(mode="after")
     def _not_empty(self) -> CpgPatch:
         if not self.model_fields_set & {"period", "synchronized"}:
             raise ValueError("give period and/or synchronized")
-        if "synchronized" in self.model_fields_set and self.synchronized is None:
-            raise ValueError("synchronized must be true or false")
         return self
 
     @property
@@ -84,7 +100,7 @@ class CpgPatch(Strict):
 class NetworkPut(Strict):
     """``PUT /api/network``: how many CPGs drive the legs (amosii.md §5)."""
 
-    cpgs: Literal[1, 3, 6]
+    cpgs: Annotated[Literal[1, 3, 6], NotBool]
 
 
 class GaitPost(Strict):
@@ -108,7 +124,7 @@ class DrivePut(Strict):
 class SpeedPut(Strict):
     """``PUT /api/speed``: the simulator's wall-clock speed factor, live."""
 
-    speed: Annotated[float, Field(ge=0.01, le=1000)] | None
+    speed: Annotated[SFloat, Field(ge=0.01, le=1000)] | None
     """None = as fast as possible."""
 
 
@@ -127,8 +143,8 @@ class ExperimentCreate(BaseModel):
     model_config = ConfigDict(extra="allow")
 
     name: ExperimentName
-    trials: int = Field(default=3, ge=1, le=100)
-    seed: int = Field(default=0, ge=0, le=2**31 - 1)
+    trials: SInt = Field(default=3, ge=1, le=100)
+    seed: SInt = Field(default=0, ge=0, le=2**31 - 1)
     settings: dict[str, Any] = Field(default_factory=dict)
 
     def all_settings(self) -> dict[str, Any]:
@@ -139,7 +155,7 @@ class RecordingCreate(Strict):
     """``POST /api/recordings``: record the telemetry stream (every controller update)."""
 
     name: str | None = Field(default=None, max_length=100)
-    max_duration_s: float | None = Field(default=None, gt=0, le=86400)
+    max_duration_s: SFloat | None = Field(default=None, gt=0, le=86400)
     """Stop by itself after this much robot time."""
 
 
@@ -348,12 +364,12 @@ class Frame(BaseModel):
 
 
 class WsCommandBase(Strict):
-    ref: str | int | None = Field(default=None, description="Echoed in the ack/error.")
+    ref: str | SInt | None = Field(default=None, description="Echoed in the ack/error.")
 
 
 class WsSetCpg(WsCommandBase, CpgPatch):
     cmd: Literal["set_cpg"]
-    id: int
+    id: SInt
 
 
 class WsSetNetwork(WsCommandBase, NetworkPut):
@@ -476,17 +492,17 @@ class CompensateCreate(Strict):
 
     damage: Annotated[dict[LegName, DamageMode], Field(min_length=1)] | None = None
     """None = the live robot's current damage."""
-    cpgs: Literal[3, 6] = 3
+    cpgs: Annotated[Literal[3, 6], NotBool] = 3
     method: CompensationMethod = CompensationMethod.AUTO
-    budget: Annotated[int, Field(ge=2, le=2000)] | None = None
+    budget: Annotated[SInt, Field(ge=2, le=2000)] | None = None
     """Trials for sa/tpe (None = their default); the exhaustive search measures the whole space."""
-    seed: int = Field(default=0, ge=0, le=2**31 - 1)
-    base_period: Literal[4, 5, 6, 8, 9] | None = None
+    seed: SInt = Field(default=0, ge=0, le=2**31 - 1)
+    base_period: Annotated[Literal[4, 5, 6, 8, 9], NotBool] | None = None
     """The uncompensated gait period; None = the live master's."""
     settings: dict[str, Any] = Field(default_factory=dict)
     """TrialSettings fields of every trial (distance_m, settle_s, warmup_updates, ...), but not
     the ones the search sets (n_cpgs, periods, synchronized, damage)."""
-    apply: bool = False
+    apply: SBool = False
     """Apply the best setting to the live robot when the job finishes."""
 
 

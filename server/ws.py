@@ -132,7 +132,7 @@ def session_command(session: RobotProcess, cmd: WsCommand) -> RemoteCommand:
 def _peek(text: str, key: str):
     try:
         value = json.loads(text).get(key)
-    except (ValueError, AttributeError):
+    except (ValueError, AttributeError, RecursionError):  # not JSON, not an object, nested too deep
         return None
     return value if isinstance(value, (str, int)) and not isinstance(value, bool) else None
 

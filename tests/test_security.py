@@ -165,3 +165,36 @@ def test_allow_host_adds_a_name(tmp_path):
     with LiveServer(tmp_path, "--allow-host", "robot.lan") as s:
         assert httpx.get(f"{s.url}/api/state", headers={"Host": "robot.lan:8000"}, timeout=10).status_code == 200
         assert httpx.get(f"{s.url}/api/state", headers={"Host": "other.lan"}, timeout=10).status_code == 400
+
+
+@pytest.mark.parametrize("method,path,body", [
+    ("PATCH", "/api/cpgs/1", {"period": True}),
+    ("PATCH", "/api/cpgs/1", {"synchronized": "yes"}),
+    ("PATCH", "/api/cpgs/1", {"synchronized": None}),
+    ("PUT", "/api/network", {"cpgs": True}),
+    ("PUT", "/api/speed", {"speed": "2"}),
+    ("POST", "/api/experiments", {"name": "custom", "trials": True}),
+])
+def test_request_values_of_the_wrong_json_type_are_refused(server, method, path, body):
+    r = httpx.request(method, server.url + path, json=body, headers=server.headers, timeout=10)
+    assert r.status_code == 422, r.text
+
+
+def test_deeply_nested_json_on_the_websocket_is_an_error_reply_and_the_connection_stays(server):
+    async def run() -> list[dict]:
+        async with websockets.connect(f"{server.ws_url}?token={TOKEN}", max_size=None) as ws:
+            replies = []
+            for message in ("[" * 100_000, json.dumps({"cmd": "set_cpg", "id": 1, "period": True}),
+                            json.dumps({"cmd": "pause", "ref": "still here"})):
+                await ws.send(message)
+                while True:
+                    reply = json.loads(await asyncio.wait_for(ws.recv(), 5))
+                    if reply["type"] != "frame":
+                        replies.append(reply)
+                        break
+            return replies
+
+    nested, wrong_type, ack = asyncio.run(run())
+    assert (nested["type"], nested["status"]) == ("error", 422)
+    assert (wrong_type["type"], wrong_type["status"]) == ("error", 422)
+    assert (ack["type"], ack["ref"]) == ("ack", "still here")
