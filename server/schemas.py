@@ -215,7 +215,7 @@ class LoopStats(BaseModel):
     target_hz: float | None
     """Controller updates per wall-clock second aimed at; None = as fast as possible."""
     rate_hz: float
-    """Achieved over the last couple of seconds."""
+    """Achieved over the last 50 updates (server.session.LoopStats)."""
     jitter_ms_p50: float
     jitter_ms_p99: float
     overruns: int
@@ -223,6 +223,9 @@ class LoopStats(BaseModel):
     updates: int
     errors: int
     """Updates that raised (logged; the loop went on)."""
+    frames_dropped: int = 0
+    """Updates the web side never received because it fell behind the robot process
+    (server.robot_process): not in telemetry nor in recordings."""
 
 
 class State(BaseModel):

@@ -149,13 +149,14 @@ class Snapshot:
 
 
 class LoopStats:
-    """Self-measurement of the loop: achieved rate, start jitter, overruns."""
+    """Self-measurement of the loop: achieved rate (over the last :attr:`RATE_UPDATES`
+    updates, so a slow loop reads its true rate too), start jitter, overruns."""
 
-    WINDOW_S = 2.0
+    RATE_UPDATES = 50
 
     def __init__(self, target_hz: float | None, samples: int = 2000):
         self.target_hz = target_hz
-        self._starts: collections.deque[float] = collections.deque()
+        self._starts: collections.deque[float] = collections.deque(maxlen=self.RATE_UPDATES)
         self._jitter_s: collections.deque[float] = collections.deque(maxlen=samples)
         self.overruns = 0
         self.updates = 0
@@ -167,8 +168,6 @@ class LoopStats:
         with self._lock:
             self.updates += 1
             self._starts.append(start)
-            while self._starts and self._starts[0] < start - self.WINDOW_S:
-                self._starts.popleft()
             if scheduled is not None:
                 late = max(0.0, start - scheduled)
                 self._jitter_s.append(late)
