@@ -77,6 +77,17 @@ def test_a_recording_replays_through_the_live_panels(browser, recorded):
     held = page.evaluate("window.dashboard.frame.row")
     page.wait_for_timeout(500)
     assert page.evaluate("window.dashboard.frame.row") == held
+    # The keys: K plays and pauses, the arrows step one update (Shift: twenty).
+    page.locator("body").focus()
+    page.keyboard.press("k")
+    page.wait_for_function(f"window.dashboard.frame.row > {held + 10}", timeout=10_000)
+    page.keyboard.press("k")
+    held = page.evaluate("window.dashboard.replay.playing ? -1 : window.dashboard.frame.row")
+    assert held >= 0
+    page.keyboard.press("ArrowRight")
+    page.wait_for_function(f"window.dashboard.frame.row === {held + 1}")
+    page.keyboard.press("Shift+ArrowLeft")
+    page.wait_for_function(f"window.dashboard.frame.row === {held - 19}")
     DOCS.mkdir(exist_ok=True)
     page.mouse.move(0, 0)
     page.screenshot(path=str(DOCS / "replay.png"))

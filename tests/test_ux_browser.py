@@ -150,3 +150,17 @@ def test_period_labels_are_whole_and_the_middle_column_holds_still(browser, paus
     httpx.delete(paused.url + "/api/legs/LM/damage", timeout=5).raise_for_status()
     problems.assert_none()
     page.close()
+
+
+def test_a_refusal_is_worded_for_the_page_not_for_a_script(browser, paused):
+    page, problems = open_dashboard(browser, paused)
+    httpx.post(paused.url + "/api/estop", timeout=5).raise_for_status()
+    page.wait_for_function("window.dashboard.liveFrame.estop")
+    page.evaluate("window.dashboard.send('POST', '/api/start')")  # what a stale button would send
+    toast = page.locator(".toast.error")
+    expect(toast).to_contain_text("Start: ")
+    assert "/api/" not in toast.inner_text() and "POST" not in toast.inner_text()
+    assert problems.failed_responses == [f"409 {paused.url}/api/start"]
+    problems.failed_responses, problems.console_errors = [], []
+    problems.assert_none()
+    page.close()

@@ -26,6 +26,25 @@ function toast(message, kind = "info", ms = kind === "error" ? 6000 : 2500) {
 
 const pending = new PendingEdits();
 
+// What a request does, in the page's words, for its refusals (the REST call is for scripts).
+const ACTIONS = [
+  [/^\/api\/start$/, "Start"], [/^\/api\/pause$/, "Pause"], [/^\/api\/reset$/, "Reset"],
+  [/^\/api\/estop$/, "E-stop"], [/^\/api\/network$/, "Network"], [/^\/api\/gait$/, "Gait preset"],
+  [/^\/api\/drive$/, "Drive"], [/^\/api\/speed$/, "Speed"], [/^\/api\/cpgs\/(\d+)$/, (m) => `CPG${Number(m[1]) + 1}`],
+  [/^\/api\/legs\/(\w+)\/damage$/, (m) => `Leg ${m[1]}`], [/^\/api\/compensate/, "Compensation"],
+  [/^\/api\/experiments/, "Experiment"], [/^\/api\/recordings/, "Recording"], [/^\/api\/view3d/, "3D view"],
+];
+function actionName(path) {
+  for (const [pattern, name] of ACTIONS) {
+    const m = path.match(pattern);
+    if (m) return typeof name === "function" ? name(m) : name;
+  }
+  return path;
+}
+// The server's refusals name the REST call that would help ("(DELETE /api/estop)"); the page
+// has a button for it instead.
+const REST_HINT = / ?\((GET|POST|PUT|PATCH|DELETE) \/api[^)]*\)/g;
+
 // Send one mutation; while it is in flight the control named by `key` keeps the user's choice.
 // A refusal is shown as a message and yields null: the next frame shows what really holds.
 async function send(method, path, body, key) {
@@ -33,7 +52,7 @@ async function send(method, path, body, key) {
   try {
     return await api(method, path, body);
   } catch (err) {
-    toast(`${method} ${path}: ${err.message}`, "error");
+    toast(`${actionName(path)}: ${err.message.replace(REST_HINT, "")}`, "error");
     return null;
   } finally {
     if (key) pending.release(key);
