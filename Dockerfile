@@ -29,4 +29,4 @@ EXPOSE 8000 8080
 HEALTHCHECK --interval=30s --timeout=5s --start-period=30s \
     CMD python -c "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/api/health', timeout=4)"
 ENTRYPOINT ["hexapod-cpg"]
-CMD ["serve", "--host", "0.0.0.0", "--data-dir", "/data"]
+CMD ["serve", "--host", "0.0.0.0", "--viser-host", "0.0.0.0", "--data-dir", "/data"]

@@ -21,6 +21,7 @@ services:
       - --host=0.0.0.0
       - --port=8000
       - --viser-port=8080
+      - --viser-host=0.0.0.0
       - --data-dir=/data
       - "--token=${HEXAPOD_TOKEN:?set HEXAPOD_TOKEN, the server binds 0.0.0.0 in the container}"
     ports:
@@ -41,6 +42,7 @@ services:
       - --host=0.0.0.0
       - --port=8000
       - --viser-port=8080
+      - --viser-host=0.0.0.0
       - --data-dir=/data
       - "--token=${HEXAPOD_TOKEN:?set HEXAPOD_TOKEN, the server binds 0.0.0.0 in the container}"
     devices:

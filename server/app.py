@@ -22,7 +22,7 @@ from server.api import ROUTERS
 from server.api.experiments import ExperimentRunner
 from server.guard import MAX_BODY_BYTES, Guard
 from server.robot_process import RobotProcess
-from server.settings import Settings
+from server.settings import Settings, is_loopback
 from server.storage import Recorder, Storage
 from server.ws import Telemetry
 from server.ws import router as ws_router
@@ -60,9 +60,12 @@ def create_app(settings: Settings) -> FastAPI:
             if settings.viser_port is not None:
                 from server.scene import RobotScene
 
-                scene = RobotScene(session, settings.host, settings.viser_port, settings.telemetry_hz)
+                scene = RobotScene(session, settings.viser_host, settings.viser_port, settings.telemetry_hz)
                 stack.callback(scene.close)
                 app.state.viser_port = scene.port
+                if not is_loopback(settings.viser_host):
+                    log.warning("the 3D view listens on %s:%d without authentication: whoever reaches it "
+                                "sees the robot (a view only; it cannot drive it)", settings.viser_host, scene.port)
                 app.state.scene = scene
             log.info("serving %s backend, loop at %s Hz", session.robot_name, settings.target_wall_hz or "max")
             yield

@@ -32,6 +32,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--host", default="127.0.0.1", help="address to bind (default loopback; others need --token)")
     p.add_argument("--port", type=int, default=8000, help="HTTP port (default 8000)")
     p.add_argument("--viser-port", type=int, default=8080, help="3D view port (default 8080)")
+    p.add_argument("--viser-host", default="127.0.0.1",
+                   help="address of the 3D view (default loopback; it has no authentication, view only)")
     p.add_argument("--no-viser", action="store_true", help="run without the 3D view")
     p.add_argument("--device", help="serial port of the MBoard (mboard backend)")
     p.add_argument("--token", help="secret every mutation must carry (Authorization: Bearer, /ws?token=)")
@@ -60,7 +62,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def settings_from_args(args: argparse.Namespace) -> Settings:
     return Settings(
         backend=args.backend, host=args.host, port=args.port,
-        viser_port=None if args.no_viser else args.viser_port, device=args.device, token=args.token,
+        viser_port=None if args.no_viser else args.viser_port, viser_host=args.viser_host, device=args.device, token=args.token,
         rate_hz=args.rate, speed=args.speed, telemetry_hz=args.telemetry_hz, data_dir=args.data_dir,
         seed=args.seed, engine=args.engine, physics_dt_s=args.physics_dt, solver_iterations=args.solver_iterations,
         n_cpgs=args.cpgs, experiment_workers=args.experiment_workers,

@@ -27,6 +27,9 @@ class Settings(BaseModel):
     port: int = Field(default=8000, ge=0, le=65535)
     viser_port: int | None = Field(default=8080, ge=0, le=65535)
     """None turns the 3D view off."""
+    viser_host: str = "127.0.0.1"
+    """Address of the 3D view: loopback unless asked (viser has no authentication; it is a
+    view only, but it shows the robot to whoever reaches it)."""
     device: str | None = None
     """Serial port of the MBoard."""
     token: str | None = Field(default=None, min_length=8)

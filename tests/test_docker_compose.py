@@ -37,6 +37,7 @@ def test_service_command_is_a_valid_serve_invocation(service):
     argv = [interpolate(a, {"HEXAPOD_TOKEN": "a-token-of-length"}) for a in spec["command"]]
     settings = settings_from_args(build_parser().parse_args(argv))
     assert settings.host == "0.0.0.0" and settings.token == "a-token-of-length"
+    assert settings.viser_host == "0.0.0.0"  # in the container; published on loopback below
     published = {int(p.split(":")[-1]) for p in spec["ports"]}
     assert published == {settings.port, settings.viser_port} == {8000, 8080}
     # Published on the host's loopback only.
@@ -70,7 +71,7 @@ def test_dockerfile_agrees_with_compose_and_cli():
     cmd = re.search(r"^CMD (\[.*\])$", DOCKERFILE, re.M).group(1)
     argv = yaml.safe_load(cmd)
     args = build_parser().parse_args(argv)
-    assert args.host == "0.0.0.0" and str(args.data_dir) == "/data"
+    assert args.host == args.viser_host == "0.0.0.0" and str(args.data_dir) == "/data"
     # Every path the image copies exists in the repository.
     for src in re.findall(r"^COPY (.+) \S+$", DOCKERFILE, re.M):
         for path in src.split():

@@ -198,3 +198,25 @@ def test_deeply_nested_json_on_the_websocket_is_an_error_reply_and_the_connectio
     assert (nested["type"], nested["status"]) == ("error", 422)
     assert (wrong_type["type"], wrong_type["status"]) == ("error", 422)
     assert (ack["type"], ack["ref"]) == ("ack", "still here")
+
+
+def listening_addresses(port: int) -> set[str]:
+    """Local addresses with a TCP socket listening on ``port`` (Linux /proc/net/tcp*)."""
+    found = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in open(table).read().splitlines()[1:]:
+            local, state = line.split()[1], line.split()[3]
+            address, hex_port = local.rsplit(":", 1)
+            if state == "0A" and int(hex_port, 16) == port:
+                found.add(address)
+    return found
+
+
+def test_the_3d_view_listens_on_loopback_unless_asked(tmp_path):
+    with LiveServer(tmp_path, host="0.0.0.0", token=TOKEN, viser=True) as s:
+        assert httpx.get(f"http://127.0.0.1:{s.viser_port}/", timeout=10).status_code == 200
+        assert listening_addresses(s.viser_port) == {"0100007F"}  # 127.0.0.1 only
+        assert "without authentication" not in s.output()
+    with LiveServer(tmp_path, "--viser-host", "0.0.0.0", token=TOKEN, viser=True) as s:
+        assert listening_addresses(s.viser_port) <= {"00000000", "00000000000000000000000000000000"}
+        assert "without authentication" in s.output()
