@@ -20,7 +20,7 @@ from fastapi.staticfiles import StaticFiles
 
 from server.api import ROUTERS
 from server.api.experiments import ExperimentRunner
-from server.guard import MAX_BODY_BYTES, Guard
+from server.guard import MAX_BODY_BYTES, Guard, RedactSecrets
 from server.robot_process import RobotProcess
 from server.settings import Settings, is_loopback
 from server.storage import Recorder, Storage
@@ -36,6 +36,9 @@ def create_app(settings: Settings) -> FastAPI:
     @contextlib.asynccontextmanager
     async def lifespan(app: FastAPI):
         async with contextlib.AsyncExitStack() as stack:
+            redact = RedactSecrets(settings.token)
+            redact.install()
+            stack.callback(redact.remove)
             storage = Storage(settings.data_dir)
             stack.callback(storage.close)
             session = RobotProcess(settings)

@@ -1,5 +1,6 @@
 """What every request passes before the app reads a byte of its body (docs/api.md, "Who may
-drive the robot"): an ASGI middleware in front of every route.
+drive the robot"): an ASGI middleware in front of every route; and the log filter that
+keeps the token out of the logs (:class:`RedactSecrets`).
 
 1. ``Host`` must name this server: a loopback name, the bound address, or one given with
    ``--allow-host`` ("*" for any). A page on another name that rebinds its DNS to this
@@ -17,6 +18,8 @@ the bytes received pass it; the body is never read further.
 from __future__ import annotations
 
 import json
+import logging
+import re
 from typing import Any, Awaitable, Callable
 from urllib.parse import urlsplit
 
@@ -108,3 +111,32 @@ async def _respond(send: Send, status: int, detail: str) -> None:
         headers.append((b"www-authenticate", b"Bearer"))
     await send({"type": "http.response.start", "status": status, "headers": headers})
     await send({"type": "http.response.body", "body": body})
+
+
+class RedactSecrets(logging.Filter):
+    """Takes the token out of every log line (uvicorn logs each WebSocket's URL with its
+    query, ``/ws?token=...``): ``token=`` values and the token itself become ``***``."""
+
+    QUERY_TOKEN = re.compile(r"(token=)[^&\s\"']+")
+
+    def __init__(self, token: str | None):
+        super().__init__()
+        self.token = token
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        message = record.getMessage()
+        redacted = self.QUERY_TOKEN.sub(r"\1***", message)
+        if self.token:
+            redacted = redacted.replace(self.token, "***")
+        if redacted != message:
+            record.msg, record.args = redacted, ()
+        return True
+
+    def install(self) -> None:
+        """On uvicorn's loggers (after uvicorn configured them: call it from the lifespan)."""
+        for name in ("uvicorn.error", "uvicorn.access"):
+            logging.getLogger(name).addFilter(self)
+
+    def remove(self) -> None:
+        for name in ("uvicorn.error", "uvicorn.access"):
+            logging.getLogger(name).removeFilter(self)

@@ -36,7 +36,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="address of the 3D view (default loopback; it has no authentication, view only)")
     p.add_argument("--no-viser", action="store_true", help="run without the 3D view")
     p.add_argument("--device", help="serial port of the MBoard (mboard backend)")
-    p.add_argument("--token", help="secret every mutation must carry (Authorization: Bearer, /ws?token=)")
+    p.add_argument("--token", help="secret every mutation must carry (Authorization: Bearer; WebSocket subprotocol bearer.<token> or /ws?token=)")
     p.add_argument("--rate", type=float, default=20.0, help="controller updates per second of robot time (default 20)")
     p.add_argument("--speed", type=_speed, default=1.0, help="simulator time factor, or 'max' (default 1)")
     p.add_argument("--telemetry-hz", type=float, default=30.0, help="WebSocket and 3D frame rate (default 30)")

@@ -162,14 +162,24 @@ async def _handle(ws_text: str, session: RobotProcess, authorized: bool) -> WsAc
     return WsAck(cmd=cmd.cmd, ref=cmd.ref, detail=detail)
 
 
+#: WebSocket subprotocol carrying the token (``bearer.<token>``), kept out of URLs and logs.
+TOKEN_SUBPROTOCOL = "bearer."
+
+
 @router.websocket("/ws")
 async def telemetry_socket(ws: WebSocket, token: str | None = None) -> None:
+    """The token comes as the subprotocol ``bearer.<token>`` (``new WebSocket(url,
+    ["bearer." + token])``) or, as before, in ``?token=`` (redacted from the logs)."""
     app = ws.app
     settings = app.state.settings
+    offered = [p for p in ws.scope.get("subprotocols", []) if p.startswith(TOKEN_SUBPROTOCOL)]
+    if offered:
+        token = offered[0].removeprefix(TOKEN_SUBPROTOCOL)
     authorized = token_ok(settings.token, token)
     session: RobotProcess = app.state.session
     telemetry: Telemetry = app.state.telemetry
-    await ws.accept()
+    # A browser drops a connection whose answer names none of the subprotocols it offered.
+    await ws.accept(subprotocol=offered[0] if offered else None)
     client = _Client()
     telemetry.clients.add(client)
     sender = asyncio.create_task(client.send_forever(ws))

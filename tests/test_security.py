@@ -220,3 +220,17 @@ def test_the_3d_view_listens_on_loopback_unless_asked(tmp_path):
     with LiveServer(tmp_path, "--viser-host", "0.0.0.0", token=TOKEN, viser=True) as s:
         assert listening_addresses(s.viser_port) <= {"00000000", "00000000000000000000000000000000"}
         assert "without authentication" in s.output()
+
+
+def test_the_token_is_in_no_log_line_and_the_websocket_takes_it_as_a_subprotocol(tmp_path):
+    with LiveServer(tmp_path, "--log-level", "info", token=TOKEN) as s:
+        command = {"cmd": "pause", "ref": 1}
+        for _ in range(3):
+            assert asyncio.run(_reply(f"{s.ws_url}?token={TOKEN}", command))["type"] == "ack"
+        via_subprotocol = asyncio.run(_reply(s.ws_url, command, subprotocols=[f"bearer.{TOKEN}"]))
+        assert via_subprotocol["type"] == "ack"
+        assert asyncio.run(_reply(s.ws_url, command, subprotocols=["bearer.wrong-token"]))["status"] == 401
+        assert httpx.post(f"{s.url}/api/pause", headers=s.headers, timeout=10).status_code == 200
+        log = s.output()
+    assert "WebSocket /ws?token=***" in log  # the connections were logged ...
+    assert TOKEN not in log  # ... without the secret
