@@ -3,11 +3,21 @@ wrong (web/README.md; used by tests/test_browser.py and tests/test_compensate_br
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
 from urllib.parse import urlsplit
 
 import pytest
-from live_server import LiveServer
+from live_server import REPO, LiveServer
 from playwright.sync_api import Browser, Page, expect, sync_playwright
+
+def screenshots() -> Path:
+    """Where the views' screenshots go: artifacts/, or HEXAPOD_SCREENSHOTS=docs to renew the
+    ones docs/ shows (so an ordinary test run leaves the repository as it was)."""
+    folder = REPO / os.environ.get("HEXAPOD_SCREENSHOTS", "artifacts")
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",

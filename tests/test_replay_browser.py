@@ -6,13 +6,12 @@ from __future__ import annotations
 
 import httpx
 import pytest
-from conftest import open_dashboard  # the browser fixture is there too
-from live_server import REPO, LiveServer, wait_for
+from conftest import open_dashboard, screenshots  # the browser fixture is there too
+from live_server import LiveServer, wait_for
 from playwright.sync_api import expect
 
 pytestmark = pytest.mark.browser
 
-DOCS = REPO / "docs"
 
 
 @pytest.fixture(scope="module")
@@ -88,9 +87,8 @@ def test_a_recording_replays_through_the_live_panels(browser, recorded):
     page.wait_for_function(f"window.dashboard.frame.row === {held + 1}")
     page.keyboard.press("Shift+ArrowLeft")
     page.wait_for_function(f"window.dashboard.frame.row === {held - 19}")
-    DOCS.mkdir(exist_ok=True)
     page.mouse.move(0, 0)
-    page.screenshot(path=str(DOCS / "replay.png"))
+    page.screenshot(path=str(screenshots() / "replay.png"))
 
     # To the end and back: pages of 500 rows, never more than six held.
     page.locator("#replay-scrub").fill(str(rec["rows"] - 1))

@@ -7,13 +7,12 @@ from __future__ import annotations
 
 import httpx
 import pytest
-from conftest import open_dashboard  # the browser fixture is there too
-from live_server import REPO, LiveServer, wait_for
+from conftest import open_dashboard, screenshots  # the browser fixture is there too
+from live_server import LiveServer, wait_for
 from playwright.sync_api import expect
 
 pytestmark = pytest.mark.browser
 
-DOCS = REPO / "docs"
 
 
 @pytest.fixture(scope="module")
@@ -57,7 +56,7 @@ def test_keyboard_shortcuts_and_their_overlay(browser, paused):
     for text in ("e-stop", "start or pause", "reset", "freeze", "replay: play or pause"):
         expect(overlay).to_contain_text(text)
     page.mouse.move(0, 0)
-    page.locator(".help-box").screenshot(path=str(DOCS / "keyboard.png"))
+    page.locator(".help-box").screenshot(path=str(screenshots() / "keyboard.png"))
     page.get_by_role("button", name="Close").click()
     expect(overlay).to_be_hidden()
 

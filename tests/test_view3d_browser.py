@@ -8,13 +8,12 @@ import time
 
 import httpx
 import pytest
-from conftest import open_dashboard  # the browser fixture is there too
-from live_server import REPO, LiveServer, wait_for
+from conftest import open_dashboard, screenshots  # the browser fixture is there too
+from live_server import LiveServer, wait_for
 from playwright.sync_api import expect
 
 pytestmark = pytest.mark.browser
 
-DOCS = REPO / "docs"
 
 
 @pytest.fixture(scope="module")
@@ -55,8 +54,8 @@ def test_the_embedded_view_shows_the_robot_and_the_dashboard_words_its_notices(b
     assert wait_for(lambda: follow(server), lambda f: f is True) is True
     page.wait_for_function("window.dashboard.frame.odometry.distance_m > 0.1", timeout=30_000)
     page.mouse.move(0, 0)
-    time.sleep(3)  # the reloaded viewer fades its scene in
-    page.locator(".view3d").screenshot(path=str(DOCS / "view3d.png"))
+    time.sleep(6)  # the reloaded viewer fades its scene in (slowly on a busy machine)
+    page.locator(".view3d").screenshot(path=str(screenshots() / "view3d.png"))
     problems.assert_none()
     page.close()
 
@@ -101,7 +100,7 @@ def test_a_replay_shows_its_robot_in_the_3d_view(browser, server):
     assert wait_for(lambda: view_state(server)["replay"], lambda r: r and r["row"] == 50)["row"] == 50
     page.mouse.move(0, 0)
     time.sleep(6)  # the viewer, hidden on the Experiments tab, catches up with the scene
-    page.locator(".view3d").screenshot(path=str(DOCS / "replay3d.png"))
+    page.locator(".view3d").screenshot(path=str(screenshots() / "replay3d.png"))
     page.get_by_role("button", name="Back to live").click()
     assert wait_for(lambda: view_state(server)["replay"], lambda r: r is None) is None
     problems.assert_none()
