@@ -138,8 +138,21 @@ class Storage:
         rows = self._read("SELECT * FROM experiments WHERE id=?", (job_id,))
         return self._experiment_dict(rows[0]) if rows else None
 
-    def experiments(self) -> list[dict[str, Any]]:
-        return [self._experiment_dict(r) for r in self._read("SELECT * FROM experiments ORDER BY created")]
+    def experiments(self, limit: int, offset: int = 0, results: bool = True) -> tuple[list[dict[str, Any]], int]:
+        """A page of the experiments, newest first, and how many there are in all. Without
+        ``results`` their results are neither read nor decoded (``result`` None; ``csv``
+        still says whether they have a trials CSV)."""
+        columns = "*" if results else (
+            "id, name, trials, seed, settings, status, progress, created, finished, error, figures, "
+            "NULL AS result, json_extract(result, '$.csv') AS csv")
+        rows = self._read(f"SELECT {columns} FROM experiments ORDER BY created DESC LIMIT ? OFFSET ?", (limit, offset))
+        (total,) = self._read("SELECT COUNT(*) FROM experiments")[0]
+        return [self._experiment_dict(r) for r in rows], total
+
+    def pending_experiments(self) -> int:
+        """Jobs queued or running."""
+        return self._read("SELECT COUNT(*) FROM experiments WHERE status IN (?, ?)",
+                          (JobStatus.QUEUED.value, JobStatus.RUNNING.value))[0][0]
 
     @staticmethod
     def _experiment_dict(row: sqlite3.Row) -> dict[str, Any]:

@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from fastapi import APIRouter, Depends, HTTPException, Request
+from fastapi import APIRouter, Depends, HTTPException, Query, Request, Response
 from fastapi.responses import FileResponse
 
 from server.api.deps import MUTATION_RESPONSES, require_token
@@ -67,6 +67,7 @@ class ExperimentRunner:
         self.workers = workers
         # Guards a job's move out of "queued" (started or cancelled) and the cancel requests.
         self._lock = threading.Lock()
+        self._submit_lock = threading.Lock()
         self._cancel_requested: set[str] = set()
         self._finished: dict[str, threading.Event] = {}
         self._queue = JobQueue("experiments", self._run_job, self._job_failed)
@@ -74,11 +75,13 @@ class ExperimentRunner:
     def out_dir(self, job_id: str) -> Path:
         return self.storage.data_dir / "experiments" / job_id
 
-    def pending(self) -> int:
-        return sum(job["status"] in (JobStatus.QUEUED.value, JobStatus.RUNNING.value) for job in self.storage.experiments())
-
-    def submit(self, body: ExperimentCreate) -> str:
-        job_id = self.storage.create_experiment(body.name.value, body.trials, body.seed, body.all_settings())
+    def submit(self, body: ExperimentCreate) -> str | None:
+        """Queue a job; None when :data:`MAX_PENDING` are already queued or running (the
+        count and the insert under one lock, so concurrent requests cannot pass it)."""
+        with self._submit_lock:
+            if self.storage.pending_experiments() >= MAX_PENDING:
+                return None
+            job_id = self.storage.create_experiment(body.name.value, body.trials, body.seed, body.all_settings())
         self._queue.put(job_id)
         return job_id
 
@@ -151,7 +154,8 @@ class ExperimentRunner:
 
 def _info(job: dict[str, Any]) -> ExperimentInfo:
     urls = [f"/api/experiments/{job['id']}/figures/{name}" for name in job["figures"]]
-    csv = f"/api/experiments/{job['id']}/trials.csv" if (job["result"] or {}).get("csv") else None
+    has_csv = (job["result"] or {}).get("csv") or job.get("csv")  # the latter: listed without results
+    csv = f"/api/experiments/{job['id']}/trials.csv" if has_csv else None
     return ExperimentInfo(**{**job, "figures": urls, "trials_csv": csv})
 
 
@@ -167,15 +171,20 @@ def create(body: ExperimentCreate, runner: ExperimentRunner = Depends(_runner)) 
         validate_settings(body.name.value, body.all_settings())
     except ValueError as e:
         raise HTTPException(422, [{"loc": ["body", "settings"], "msg": str(e), "type": "value_error"}]) from None
-    if runner.pending() >= MAX_PENDING:
-        raise HTTPException(409, f"{MAX_PENDING} experiments are already queued or running; wait for one to finish")
     job_id = runner.submit(body)
+    if job_id is None:
+        raise HTTPException(409, f"{MAX_PENDING} experiments are already queued or running; wait for one to finish")
     return ExperimentCreated(id=job_id, url=f"/api/experiments/{job_id}")
 
 
 @router.get("", response_model=list[ExperimentInfo])
-def list_all(runner: ExperimentRunner = Depends(_runner)) -> list[ExperimentInfo]:
-    return [_info(job) for job in runner.storage.experiments()]
+def list_all(response: Response, limit: int = Query(100, ge=1, le=1000), offset: int = Query(0, ge=0),
+             results: bool = Query(True, description="false: without each job's result (GET /{id} has it)"),
+             runner: ExperimentRunner = Depends(_runner)) -> list[ExperimentInfo]:
+    """A page of the experiments, newest first; ``X-Total-Count`` says how many there are."""
+    jobs, total = runner.storage.experiments(limit, offset, results)
+    response.headers["X-Total-Count"] = str(total)
+    return [_info(job) for job in jobs]
 
 
 def _job(runner: ExperimentRunner, job_id: str) -> dict[str, Any]:
