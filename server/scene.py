@@ -242,6 +242,8 @@ class RobotScene:
         self._reference = scene.add_line_segments("/reference", self._reference_segment(None), REFERENCE_RGB,
                                                   thickness=0.006)
         self._reference_from = None
+        self._stale = False
+        """Updates went by without a viewer: the next render writes everything."""
         self.server.on_client_connect(self._on_connect)
         self._thread = threading.Thread(target=self._run, name="viser-scene", daemon=True)
         self._thread.start()
@@ -304,37 +306,54 @@ class RobotScene:
                 continue
             last = snapshot
             try:
-                self.render(snapshot)
+                if self.server.get_clients():
+                    self.render(snapshot, full=self._stale)
+                    self._stale = False
+                else:
+                    # Nobody watches: keep the path, write nothing (about 1 ms of the GIL per
+                    # update saved); the next viewer gets everything at once.
+                    self._track(snapshot)
+                    self._stale = True
             except Exception:  # noqa: BLE001 - the 3D view must not take the server down
                 log.exception("scene update failed")
 
-    def render(self, s: Snapshot) -> None:
-        """One atomic update of the scene from one session update."""
+    def _track(self, s: Snapshot) -> tuple[bool, bool]:
+        """The path's bookkeeping for one update, no scene writes: (trace changed, reset)."""
+        if s.pose is None:
+            return False, False
+        reset = s.reset_pose is not self._reference_from
+        if reset:
+            # A reset: start a new path and move the reference line to the new start.
+            self._reference_from = s.reset_pose
+            self.trace.clear()
+        return self.trace.add(s.pose[:2]) or reset, reset
+
+    def render(self, s: Snapshot, full: bool = False) -> None:
+        """One atomic update of the scene from one session update: what changed since the
+        last render, or everything (``full``: after updates nobody watched)."""
         angles = np.append(s.joints, commands_to_joint_angles(s.motors)[18])
+        trace_changed, reset = self._track(s)
         with self.server.atomic():
             self.robot.pose(angles, s.pose)
             for leg in LEGS:
                 mode = s.damage[leg]
-                if mode != self._colours[leg]:
+                if full or mode != self._colours[leg]:
                     self._colours[leg] = mode
                     for mesh in self._leg_meshes[leg]:
                         mesh.color = rgb255(HEALTHY_RGB if mode is None else DAMAGE_RGB[mode])
             if s.contacts is not None:
                 for marker, shown, on_ground in zip(self._contacts, self._contact_shown, s.contacts):
-                    if bool(on_ground) is not shown:
+                    if full or bool(on_ground) is not shown:
                         marker.wireframe = not on_ground
                 self._contact_shown = [bool(c) for c in s.contacts]
             if s.pose is None:
                 return
-            position = s.pose[:3]
-            if s.reset_pose is not self._reference_from:
-                # A reset: start a new path and move the reference line to the new start.
-                self._reference_from = s.reset_pose
+            if reset or full:
                 self._reference.points = self._reference_segment(s.reset_pose)
-                self.trace.clear()
-            if self.trace.add(position[:2]):
+            if trace_changed or full:
                 self._trace_handle.points = self.trace.segments()
             if self.follow:
+                position = s.pose[:3]
                 with self._replay_lock:
                     if self.replaying:
                         position = self._replay.root.position

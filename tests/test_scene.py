@@ -86,3 +86,20 @@ def test_the_replay_ghost_over_rest(tmp_path):
         assert client.put("/api/view3d/replay", json={**shown, "recording": "nope"}).status_code == 404
         assert client.delete("/api/view3d/replay").status_code == 204
         assert not scene.replaying and client.get("/api/view3d").json()["replay"] is None
+
+
+def test_nobody_watching_keeps_the_path_and_writes_nothing(scene):
+    """Without a viewer the scene thread only keeps the path; the next render writes all."""
+    before = scene.trace.count
+    latest = scene.session.latest
+    moved = dataclasses.replace(latest, pose=np.array([3.0, 1.0, 0.1, 0.0, 0.0, 0.0]))
+    real = scene.session
+    scene.session = type("Watched", (), {"latest": moved})()
+    try:
+        wait_for(lambda: scene.trace.count, lambda n: n == before + 1, 5)
+        assert scene._stale and scene.trace.count == before + 1 and np.allclose(scene.trace.points[scene.trace.count - 1][:2], (3, 1))
+        assert not np.allclose(scene.robot.root.position, (3.0, 1.0, 0.1))  # nothing written
+        scene.render(moved, full=True)
+        assert np.allclose(scene.robot.root.position, (3.0, 1.0, 0.1))
+    finally:
+        scene.session = real
