@@ -69,10 +69,12 @@ class PyBulletRobot:
     engine = "pybullet"
     #: The largest physics step at which the explicit servo is stable with the spec's
     #: armature, and converged (docs/simulation.md, "Convergence").
-    DEFAULT_PHYSICS_DT_S = 0.002
+    DEFAULT_PHYSICS_DT_S = 0.0025
     #: Constraint solver iterations per step (contacts and joint limits only: the servos
     #: and the foot springs are forces, not constraints).
-    DEFAULT_SOLVER_ITERATIONS = 20
+    DEFAULT_SOLVER_ITERATIONS = 10
+    #: Parts of the physical spec this engine cannot model (it refuses them when set).
+    UNMODELLED_PHYSICS = ("servo.backlash_rad",)
     #: Paused, the simulated world simply does not step: the posture holds by itself.
     needs_stream = False
 
@@ -133,8 +135,9 @@ class PyBulletRobot:
         pybullet.changeDynamics(self._plane, -1, lateralFriction=1.0, physicsClientId=c)
         for link in range(-1, pybullet.getNumJoints(self._robot, physicsClientId=c)):
             # PyBullet multiplies the two frictions: the floor is 1, so this is the coefficient.
-            # Friction anchors stop the slow creep of resting contacts.
-            pybullet.changeDynamics(self._robot, link, lateralFriction=friction, frictionAnchor=1, physicsClientId=c)
+            # No friction anchors: their position springs (ERP per step) made the damaged walk
+            # depend on the physics step (docs/simulation.md, "Convergence").
+            pybullet.changeDynamics(self._robot, link, lateralFriction=friction, physicsClientId=c)
         self._servos.offsets = self.perturbation.offsets
         for j, q in zip(self._joint_ids, self._servos.stance_rad):
             pybullet.resetJointState(self._robot, j, float(q), physicsClientId=c)
