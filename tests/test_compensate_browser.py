@@ -9,7 +9,7 @@ import re
 
 import httpx
 import pytest
-from conftest import open_dashboard  # the browser fixture is there too
+from conftest import open_dashboard, screenshots  # the browser fixture is there too
 from live_server import LiveServer
 from playwright.sync_api import expect
 
@@ -28,15 +28,16 @@ def server(tmp_path_factory):
 
 
 def canvas_colours(page, selector: str) -> dict[str, int]:
-    """How many pixels of the canvas are clearly red and clearly green."""
+    """How many pixels of the canvas are clearly red, clearly green and clearly blue."""
     return page.evaluate("""(sel) => {
         const c = document.querySelector(sel), d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
-        let red = 0, green = 0;
+        let red = 0, green = 0, blue = 0;
         for (let i = 0; i < d.length; i += 4) {
             if (d[i] > 180 && d[i + 1] < 90 && d[i + 2] < 90) red++;
             if (d[i] < 90 && d[i + 1] > 130 && d[i + 2] < 120) green++;
+            if (d[i] < 90 && d[i + 1] < 140 && d[i + 2] > 180) blue++;
         }
-        return { red, green };
+        return { red, green, blue };
     }""", selector)
 
 
@@ -67,11 +68,30 @@ def test_compensate_button_searches_shows_the_walks_applies_and_cancels(browser,
     job = httpx.get(f"{server.url}/api/compensate", timeout=5).json()[0]
     assert job["status"] == "done" and job["request"]["damage"] == {"RF": "ctr_locked"}
     assert job["request"]["cpgs"] == 3 and job["request"]["budget"] == 4
-    page.get_by_role("button", name="Apply").click()
+    page.get_by_role("button", name="Apply now").click()
     expect(page.get_by_role("button", name=re.compile("Applied"))).to_be_visible()
+    expect(page.locator("#comp-live")).to_contain_text("not the walk the search predicted")
     cpgs = httpx.get(f"{server.url}/api/state", timeout=5).json()["cpgs"]
     assert [c["period"] for c in cpgs] == job["best"]["periods"]
     assert [c["synchronized"] for c in cpgs] == job["best"]["synchronized"]
+
+    # Apply and walk again: from the origin after the warm-up, measured as the search measured
+    # it (at its distance along the line), beside the prediction, its path on the same plot.
+    page.get_by_role("button", name="Apply and walk again").click()
+    live = page.locator("#comp-live")
+    expect(live).to_contain_text("live walk from the origin")
+    expect(live).to_contain_text("predicted", timeout=60_000)
+    measured = page.evaluate("window.dashboard.compensate.live")
+    predicted = job["result"]["after"]["lateral_deviation_m"]
+    assert measured["predicted"] == predicted and measured["distance"] == SHORT_SEARCH["settings"]["distance_m"]
+    assert f"{100 * measured['result']:.1f} cm at 0.2 m, predicted {100 * predicted:.1f} cm".replace("-0.0 ", "0.0 ") in live.inner_text()
+    assert measured["points"][0][0] < 0.05 <= SHORT_SEARCH["settings"]["distance_m"] <= measured["points"][-1][0]
+    state = httpx.get(f"{server.url}/api/state", timeout=5).json()
+    assert state["running"] and [c["period"] for c in state["cpgs"]] == job["best"]["periods"]
+    colours = canvas_colours(page, "#comp-trajectory")
+    assert colours["blue"] > 10, colours
+    page.mouse.move(0, 0)
+    page.locator(".compensate").screenshot(path=str(screenshots() / "compensate-live.png"))
 
     # A long search, cancelled from the page.
     page.evaluate(f"window.dashboard.compensate.search = {json.dumps({**SHORT_SEARCH, 'budget': 200})}")

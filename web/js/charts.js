@@ -2,6 +2,7 @@
 // straight reference line (Fig. 10), bar charts of lateral deviation with the trials as dots
 // (Figs. 12, 13), and the stance/swing gait diagram (Fig. 4).
 
+import { fixed } from "./model.js";
 import { STANCE } from "./palette.js";
 
 const FONT = "11px system-ui, sans-serif";
@@ -31,8 +32,7 @@ export function niceStep(span, targetTicks) {
 }
 
 function formatTick(v, step) {
-  const digits = Math.max(0, -Math.floor(Math.log10(step) + 1e-9));
-  return v.toFixed(digits);
+  return fixed(v, Math.max(0, -Math.floor(Math.log10(step) + 1e-9)));
 }
 
 // traces: [{points: [[x, y], ...] in m, colour, label}]; current: {x, y, yaw} or null.

@@ -2,10 +2,17 @@
 // straight again (POST /api/compensate, headless, in the background), shows its progress and
 // best setting so far, offers Cancel and Apply, and when done draws the uncompensated and
 // the compensated walk against the straight line.
+//
+// The search predicts a walk from the origin after the controller's warm-up. "Apply now"
+// changes the setting while the robot walks on (not that walk); "Apply and walk again"
+// applies it, resets (the reset warms the controller up under the new setting) and starts,
+// and the panel then measures the live walk the way the search did: the lateral deviation
+// where it has come the search's distance along the line, beside the prediction, its path
+// drawn with the predicted ones.
 
 import { drawTrajectories } from "./charts.js";
-import { AFTER, BEFORE } from "./palette.js";
-import { legDamage, LEGS, settingLabel } from "./model.js";
+import { AFTER, BEFORE, PALETTE } from "./palette.js";
+import { fixed, legDamage, LEGS, settingLabel } from "./model.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -30,10 +37,14 @@ export class CompensatePanel {
     this.start = $("comp-start");
     this.cancel = $("comp-cancel");
     this.apply = $("comp-apply");
+    this.walk = $("comp-walk");
     this.canvas = $("comp-trajectory");
+    // The live walk measured after "Apply and walk again": {distance, predicted, points, result}.
+    this.live = null;
     this.start.addEventListener("click", () => this.run());
     this.cancel.addEventListener("click", () => this.stop());
     this.apply.addEventListener("click", () => this.applyBest());
+    this.walk.addEventListener("click", () => this.applyAndWalk());
     new ResizeObserver(() => this.drawResult()).observe(this.canvas);
   }
 
@@ -43,6 +54,7 @@ export class CompensatePanel {
   }
 
   render(f) {
+    this.followLiveWalk(this.app.liveFrame);
     const legs = this.damaged(f);
     const busy = !!this.job && ACTIVE.has(this.job.status);
     this.start.disabled = !legs.length || busy;
@@ -56,6 +68,8 @@ export class CompensatePanel {
     const cpgs = this.app.frame && this.app.frame.network === 6 ? 6 : 3;
     const created = await this.app.send("POST", "/api/compensate", { cpgs, ...this.search });
     if (!created) return;
+    this.live = null;
+    $("comp-live").hidden = true;
     this.job = { id: created.id, status: "queued", progress: 0, trials_done: 0, trials_total: 0, best: null, result: null };
     this.show();
     this.poll(created.url);
@@ -78,12 +92,73 @@ export class CompensatePanel {
   }
 
   async applyBest() {
-    if (!this.job) return;
+    if (!this.job) return null;
     const job = await this.app.send("POST", `/api/compensate/${this.job.id}/apply`);
     if (job) {
       this.job = job;
+      this.live = null;
       this.show();
+      this.showLive("applied while walking: the robot walks on from where it was, so this is not the walk "
+        + "the search predicted (that one starts at the origin after the warm-up: Apply and walk again)");
       this.app.toast(`applied ${settingLabel(job.best)}`);
+    }
+    return job;
+  }
+
+  async applyAndWalk() {
+    if (!(await this.applyBest())) return;
+    if (!(await this.app.send("POST", "/api/reset")) || !(await this.app.send("POST", "/api/start", undefined, "running"))) return;
+    const after = this.job.result.after;
+    this.live = { distance: this.job.request.settings.distance_m || 2.0, predicted: after.lateral_deviation_m,
+      points: [], last: null, result: null, fromOrigin: false };
+    this.showLive("live walk from the origin: starting…");
+  }
+
+  // Frames after the reset: the path along / across the line, and the deviation where the
+  // walk has come the search's distance (interpolated between two frames, as the search does).
+  followLiveWalk(f) {
+    const live = this.live;
+    const o = f && f.odometry;
+    if (!live || live.result !== null || !o || f.step === live.last?.step) return;
+    if (!live.fromOrigin) {
+      if (o.distance_m > 0.05) return;  // a frame from before the reset
+      live.fromOrigin = true;
+    }
+    const point = [o.distance_m, o.lateral_deviation_m];
+    const before = live.points[live.points.length - 1];
+    live.points.push(point);
+    live.last = f;
+    if (point[0] >= live.distance && before) {
+      const k = (live.distance - before[0]) / (point[0] - before[0] || 1);
+      live.result = before[1] + k * (point[1] - before[1]);
+    }
+    this.showLiveWalk();
+    this.drawResult();
+  }
+
+  showLiveWalk() {
+    const { distance, predicted, points, result } = this.live;
+    const at = `${fixed(distance, 1)} m`;
+    if (result === null) {
+      const done = points.length ? points[points.length - 1][0] : 0;
+      this.showLive(`live walk from the origin: ${fixed(Math.max(0, done), 2)} of ${at}…`);
+      return;
+    }
+    const cm = (m) => (typeof m === "number" ? `${fixed(100 * m, 1)} cm` : "did not arrive");
+    const held = typeof predicted === "number" && Math.abs(result - predicted) <= Math.max(0.05, 0.5 * Math.abs(predicted));
+    this.showLive(`live walk from the origin: ${cm(result)} at ${at}, predicted ${cm(predicted)}`,
+      held ? ["held", "the prediction held"] : ["missed", "the live walk differs from the prediction"]);
+  }
+
+  showLive(text, verdict = null) {
+    const box = $("comp-live");
+    box.hidden = false;
+    box.textContent = `${text}${verdict ? " · " : ""}`;
+    if (verdict) {
+      const mark = document.createElement("span");
+      mark.className = verdict[0];
+      mark.textContent = verdict[1];
+      box.append(mark);
     }
   }
 
@@ -105,7 +180,8 @@ export class CompensatePanel {
       : active ? "no full-length walk yet" : "";
     this.cancel.hidden = !active;
     this.apply.disabled = !(job.result && best);
-    this.apply.textContent = job.applied ? "Applied ✓ (apply again)" : "Apply";
+    this.walk.disabled = this.apply.disabled;
+    this.apply.textContent = job.applied ? "Applied ✓ (apply now again)" : "Apply now";
     this.start.disabled = active || !this.damaged(this.app.frame).length;
     this.drawResult();
   }
@@ -119,9 +195,11 @@ export class CompensatePanel {
     const { before, after } = result;
     walks.textContent = `lateral deviation uncompensated (${settingLabel(before.setting)}) ${centimetres(before)}, `
       + `compensated (${settingLabel(after.setting)}) ${centimetres(after)}`;
+    const live = this.live && this.live.points.length ? [{ points: this.live.points, colour: PALETTE[0], label: "live walk from the origin" }] : [];
     drawTrajectories(this.canvas, [
-      { points: before.path, colour: BEFORE, label: `uncompensated ${settingLabel(before.setting)}` },
-      { points: after.path, colour: AFTER, label: `compensated ${settingLabel(after.setting)}` },
+      { points: before.path, colour: BEFORE, label: "uncompensated" },
+      { points: after.path, colour: AFTER, label: "compensated (predicted)" },
+      ...live,
     ], {
       referenceLengthM: this.job.request.settings.distance_m || 2.0,
       xLabel: "along the straight line (m)", yLabel: "lateral (m, left +)",
