@@ -61,6 +61,10 @@ class Settings(BaseModel):
             raise ValueError(f"binding {self.host} (not loopback) needs a token (--token)")
         if self.backend == "mboard" and not self.device:
             raise ValueError("the mboard backend needs --device")
+        if self.physics_dt_s is not None:
+            from server.backends.simulation import resolve_timing
+
+            resolve_timing(1.0 / self.rate_hz, self.physics_dt_s, self.physics_dt_s)  # ValueError naming it
         return self
 
     @property

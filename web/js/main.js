@@ -81,7 +81,9 @@ new Shortcuts(app);
 function showConnection() {
   const el = $("connection");
   const state = el.dataset.state;
-  const backend = app.config ? ` · ${app.config.backend}` : "";
+  // The simulator names its physics engine: the same walk differs between engines.
+  const sim = app.config?.sim;
+  const backend = !app.config ? "" : sim ? ` · ${app.config.backend} (${sim.engine})` : ` · ${app.config.backend}`;
   const lost = !!app.frame && app.frame.connected === false;
   const robot = lost ? " · robot not responding" : "";
   el.dataset.robot = lost ? "lost" : "ok";
