@@ -32,7 +32,7 @@ def test_health_config_and_state_follow_the_schema(client):
     config = client.get("/api/config").json()
     assert config["backend"] == "sim" and config["viser_port"] is None and config["token_required"] is False
     assert config["target_hz"] == 20.0 and config["speed"] == 4.0
-    assert config["solver"] == {"iterations": 50, "joint_iterations": 1}
+    assert config["sim"]["engine"] == "pybullet"
     s = State.model_validate(state(client))
     assert [c.role.value for c in s.cpgs] == ["master", "client", "client"]
     assert [c.legs for c in s.cpgs] == [["RF", "LF"], ["RM", "LM"], ["RH", "LH"]]
