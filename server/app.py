@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import logging
 from pathlib import Path
+from typing import Callable
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -97,10 +98,28 @@ def create_app(settings: Settings) -> FastAPI:
                                                                       "type": "body_invalid"}]})
         return await http_exception_handler(request, exc)
 
-    app.add_middleware(Guard, settings=settings)
+    if settings.token is None:
+        app.openapi = _without_auth(app.openapi)
+    app.add_middleware(Guard, settings=settings, openapi=app.openapi)
     for router in ROUTERS:
         app.include_router(router)
     app.include_router(ws_router)
     if WEB_DIR.is_dir():
         app.mount("/", StaticFiles(directory=WEB_DIR, html=True), name="web")
     return app
+
+
+def _without_auth(openapi: Callable[[], dict]) -> Callable[[], dict]:
+    """The schema of a server without a token: no operation needs authentication or answers
+    401, so it says neither (its checks and clients then agree with what the server does)."""
+
+    def schema() -> dict:
+        spec = openapi()  # FastAPI's, built once and cached: the edit is done once
+        for operations in spec["paths"].values():
+            for operation in operations.values():
+                operation.pop("security", None)
+                operation.get("responses", {}).pop("401", None)
+        spec.get("components", {}).pop("securitySchemes", None)
+        return spec
+
+    return schema

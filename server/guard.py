@@ -9,6 +9,9 @@ keeps the token out of the logs (:class:`RedactSecrets`).
    (the same host:port as ``Host``) or one given with ``--allow-origin``; requests without
    an ``Origin`` (curl, scripts) are not from a page and pass (403 otherwise).
 3. A REST mutation needs the token (when the server has one) before its body is read (401).
+4. ``OPTIONS`` on a route answers 204 with every method of its path in ``Allow``, and a
+   method the path does not have 405 with the same ``Allow`` (the router alone would name
+   only the first route of the path).
 
 Bodies larger than :data:`MAX_BODY_BYTES` are refused (413) by the app's own body limit
 (``FastAPI(max_body_size=...)``): at once when ``Content-Length`` says so, else as soon as
@@ -71,10 +74,12 @@ def origin_allowed(headers: dict[str, str], extra: tuple[str, ...]) -> bool:
 class Guard:
     """The ASGI middleware (``app.add_middleware(Guard, settings=...)``)."""
 
-    def __init__(self, app: Callable, settings: Settings):
+    def __init__(self, app: Callable, settings: Settings, openapi: Callable[[], dict]):
         self.app = app
         self.settings = settings
         self.hosts = allowed_hosts(settings)
+        self.openapi = openapi
+        self._paths: list[tuple[re.Pattern, set[str]]] | None = None
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] not in ("http", "websocket"):
@@ -89,7 +94,26 @@ class Guard:
             else:
                 await _respond(send, status, detail)
             return
+        methods = self._methods(scope) if scope["type"] == "http" else set()
+        if methods and scope["method"] not in methods:
+            allow = [(b"allow", ", ".join(sorted(methods | {"OPTIONS"})).encode())]
+            if scope["method"] == "OPTIONS":
+                await send({"type": "http.response.start", "status": 204, "headers": allow})
+                await send({"type": "http.response.body", "body": b""})
+            else:
+                await _respond(send, 405, "method not allowed", allow)
+            return
         await self.app(scope, receive, send)
+
+    def _methods(self, scope: Scope) -> set[str]:
+        """Every method the API answers on this path, from the app's own OpenAPI schema;
+        empty: not an API path."""
+        if self._paths is None:
+            # Most literal characters first: /api/recordings/x.csv is {rec_id}.csv, not {rec_id}.
+            templates = sorted(self.openapi()["paths"].items(), key=lambda p: -len(re.sub(r"\{[^/]+?\}", "", p[0])))
+            self._paths = [(re.compile("^" + re.sub(r"\\\{[^/]+?\\\}", "[^/]+", re.escape(path)) + "$"),
+                            {m.upper() for m in operations}) for path, operations in templates]
+        return next((methods for pattern, methods in self._paths if pattern.match(scope["path"])), set())
 
     def _refusal(self, scope: Scope, headers: dict[str, str]) -> tuple[int, str] | None:
         if self.hosts is not None and host_name(headers.get("host", "")) not in self.hosts:
@@ -104,9 +128,10 @@ class Guard:
         return None
 
 
-async def _respond(send: Send, status: int, detail: str) -> None:
+async def _respond(send: Send, status: int, detail: str, extra_headers: list | None = None) -> None:
     body = json.dumps({"detail": detail}).encode()
-    headers = [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]
+    headers = [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode()),
+               *(extra_headers or [])]
     if status == 401:
         headers.append((b"www-authenticate", b"Bearer"))
     await send({"type": "http.response.start", "status": status, "headers": headers})

@@ -55,24 +55,24 @@ DamageMode = LegDamage
 
 class Strict(BaseModel):
     """Request bodies: unknown fields are an error (422 naming the field). Their numbers and
-    booleans are strict too (``SInt``, ``SFloat``, ``SBool``, ``NotBool``): no ``true`` for a
-    number, no ``"yes"`` for a boolean, no ``"2"`` for 2."""
+    booleans take JSON numbers and booleans only (``SInt``, ``SBool``, ``JsonNumber``): no
+    ``true`` for a number, no ``"yes"`` for a boolean, no ``"2"`` for 2; ``5.0`` is the
+    integer 5, as in JSON Schema."""
 
     model_config = ConfigDict(extra="forbid")
 
 
-def _not_a_bool(value: Any) -> Any:
-    if isinstance(value, bool):
-        raise ValueError("must be a number, not true or false")
+def _json_number(value: Any) -> Any:
+    if isinstance(value, (bool, str)):
+        raise ValueError("must be a JSON number")
     return value
 
 
-SInt = Annotated[int, Field(strict=True)]
-SFloat = Annotated[float, Field(strict=True)]
-"""An integer is a float too; ``true`` and strings are not."""
+JsonNumber = BeforeValidator(_json_number)
+"""After the field's constraints (``Annotated[int, Field(ge=1), JsonNumber]``): before them
+the schema loses them."""
+SInt = Annotated[int, JsonNumber]
 SBool = Annotated[bool, Field(strict=True)]
-NotBool = BeforeValidator(_not_a_bool)
-"""For ``Literal`` numbers, which match ``true`` to 1 even in strict mode."""
 
 
 # --- requests --------------------------------------------------------------------------
@@ -83,7 +83,7 @@ class CpgPatch(Strict):
 
     model_config = ConfigDict(json_schema_extra={"minProperties": 1})
 
-    period: Annotated[Period, Field(strict=True)] | None = None
+    period: Annotated[Period, JsonNumber] | None = None
     synchronized: SBool = None  # type: ignore[assignment]  # absent: left as it is; null is refused
 
     @model_validator(mode="after")
@@ -100,7 +100,7 @@ class CpgPatch(Strict):
 class NetworkPut(Strict):
     """``PUT /api/network``: how many CPGs drive the legs (amosii.md §5)."""
 
-    cpgs: Annotated[Literal[1, 3, 6], NotBool]
+    cpgs: Annotated[Literal[1, 3, 6], JsonNumber]
 
 
 class GaitPost(Strict):
@@ -124,7 +124,7 @@ class DrivePut(Strict):
 class SpeedPut(Strict):
     """``PUT /api/speed``: the simulator's wall-clock speed factor, live."""
 
-    speed: Annotated[SFloat, Field(ge=0.01, le=1000)] | None
+    speed: Annotated[float, Field(ge=0.01, le=1000), JsonNumber] | None
     """None = as fast as possible."""
 
 
@@ -155,7 +155,7 @@ class RecordingCreate(Strict):
     """``POST /api/recordings``: record the telemetry stream (every controller update)."""
 
     name: str | None = Field(default=None, max_length=100)
-    max_duration_s: SFloat | None = Field(default=None, gt=0, le=86400)
+    max_duration_s: Annotated[float, Field(gt=0, le=86400), JsonNumber] | None = None
     """Stop by itself after this much robot time."""
 
 
@@ -495,12 +495,12 @@ class CompensateCreate(Strict):
 
     damage: Annotated[dict[LegName, DamageMode], Field(min_length=1)] | None = None
     """None = the live robot's current damage."""
-    cpgs: Annotated[Literal[3, 6], NotBool] = 3
+    cpgs: Annotated[Literal[3, 6], JsonNumber] = 3
     method: CompensationMethod = CompensationMethod.AUTO
-    budget: Annotated[SInt, Field(ge=2, le=2000)] | None = None
+    budget: Annotated[int, Field(ge=2, le=2000), JsonNumber] | None = None
     """Trials for sa/tpe (None = their default); the exhaustive search measures the whole space."""
     seed: SInt = Field(default=0, ge=0, le=2**31 - 1)
-    base_period: Annotated[Literal[4, 5, 6, 8, 9], NotBool] | None = None
+    base_period: Annotated[Literal[4, 5, 6, 8, 9], JsonNumber] | None = None
     """The uncompensated gait period; None = the live master's."""
     settings: dict[str, Any] = Field(default_factory=dict)
     """TrialSettings fields of every trial (distance_m, settle_s, warmup_updates, ...), but not

@@ -226,7 +226,7 @@ def _settings_error(error: ValueError) -> HTTPException:
 
 
 @router.post("", status_code=202, response_model=CompensationCreated, dependencies=[Depends(require_token)],
-             responses={**MUTATION_RESPONSES, 409: {"description": "no damage to compensate, or too many jobs pending"}})
+             responses={**MUTATION_RESPONSES, 409: {"description": "no damage to compensate, the live master at no gait period, or too many jobs pending"}})
 def create(body: CompensateCreate, runner: CompensationRunner = Depends(_runner),
            session: RobotProcess = Depends(get_session)) -> CompensationCreated:
     """Start a search for CPG settings that walk the damaged robot straight; returns its id at once."""
@@ -242,8 +242,9 @@ def create(body: CompensateCreate, runner: CompensationRunner = Depends(_runner)
         raise HTTPException(409, "no leg of the live robot is damaged: give damage, e.g. {\"RF\": \"ctr_locked\"}")
     base_period = body.base_period or live.cpgs[0]["period"]
     if base_period not in PERIODS:
-        raise _unprocessable(["base_period"], f"the live master's period {base_period} is no gait period "
-                                            f"({', '.join(map(str, PERIODS))}); give base_period")
+        # The live state, not the request, is what does not fit: a conflict.
+        raise HTTPException(409, f"the live master's period {base_period} is no gait period "
+                                 f"({', '.join(map(str, PERIODS))}); give base_period")
     if runner.pending() >= MAX_PENDING:
         raise HTTPException(409, f"{MAX_PENDING} compensation jobs are already queued or running; wait or cancel one")
     request = {

@@ -178,7 +178,7 @@ def create(body: ExperimentCreate, runner: ExperimentRunner = Depends(_runner)) 
 
 
 @router.get("", response_model=list[ExperimentInfo])
-def list_all(response: Response, limit: int = Query(100, ge=1, le=1000), offset: int = Query(0, ge=0),
+def list_all(response: Response, limit: int = Query(100, ge=1, le=1000), offset: int = Query(0, ge=0, le=2**62),
              results: bool = Query(True, description="false: without each job's result (GET /{id} has it)"),
              runner: ExperimentRunner = Depends(_runner)) -> list[ExperimentInfo]:
     """A page of the experiments, newest first; ``X-Total-Count`` says how many there are."""

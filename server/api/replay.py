@@ -63,7 +63,7 @@ def replay_frame(row: int, columns: dict[str, int], line: str) -> dict:
 
 
 @router.get("/{rec_id}/frames", response_model=ReplayPage, responses=_NOT_FOUND)
-def frames(rec_id: str, start: int = Query(0, ge=0, description="first row, from 0"),
+def frames(rec_id: str, start: int = Query(0, ge=0, le=2**62, description="first row, from 0"),
            count: int = Query(500, ge=1, le=2000, description="rows in this page"),
            recorder: Recorder = Depends(_recorder)) -> ReplayPage:
     """Rows ``start`` .. ``start + count - 1`` of a recording as frames (fewer at its end)."""
