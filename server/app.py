@@ -19,6 +19,7 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from fastapi.staticfiles import StaticFiles
 
+from server import jobs
 from server.api import ROUTERS
 from server.api.experiments import ExperimentRunner
 from server.guard import MAX_BODY_BYTES, Guard, RedactSecrets
@@ -42,6 +43,7 @@ def create_app(settings: Settings) -> FastAPI:
             stack.callback(redact.remove)
             storage = Storage(settings.data_dir)
             stack.callback(storage.close)
+            jobs.use_registry(settings.data_dir / "jobs")
             session = RobotProcess(settings)
             stack.callback(session.stop_loop)
             recorder = Recorder(storage)

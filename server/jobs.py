@@ -5,6 +5,11 @@ A job process never shares the live loop's interpreter: it reports over a multip
 queue (``("progress", value)`` as often as it likes, then ``("done", result)`` or
 ``("failed", traceback)``), and it makes its own process group, so stopping it also stops
 the worker processes it fanned out to.
+
+A job never outlives the server: it watches its parent and, the moment the server is gone
+(kill -9, a crash), kills its whole group, workers included. And every job process is
+listed in the data directory (:func:`use_registry`) while it runs, so a restarted server
+ends whatever a previous one left there.
 """
 
 from __future__ import annotations
@@ -15,15 +20,57 @@ import os
 import queue
 import signal
 import threading
+import time
 import traceback
+from pathlib import Path
 from typing import Any, Callable
 
 log = logging.getLogger(__name__)
 
+#: How often a job process looks whether the server is still there.
+PARENT_CHECK_S = 0.5
 
-def _process_main(work: Callable[..., Any], args: tuple, messages: multiprocessing.Queue) -> None:
+_registry: Path | None = None
+"""Where running job processes are listed (one file per pid, holding its start time)."""
+
+
+def use_registry(directory: Path) -> int:
+    """List job processes in ``directory`` from now on, after ending (SIGKILL, with their
+    workers) the ones a previous server listed there and left running; returns how many."""
+    global _registry
+    directory.mkdir(parents=True, exist_ok=True)
+    ended = 0
+    for entry in directory.iterdir():
+        if entry.name.isdigit() and _start_time(int(entry.name)) == entry.read_text():
+            log.warning("ending job process %s left by a previous server, with its workers", entry.name)
+            try:
+                os.killpg(int(entry.name), signal.SIGKILL)
+                ended += 1
+            except ProcessLookupError:
+                pass
+        entry.unlink()
+    _registry = directory
+    return ended
+
+
+def _start_time(pid: int) -> str | None:
+    """The process's start time since boot (Linux), so a reused pid is not mistaken for it."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[19]
+    except (OSError, IndexError):
+        return None
+
+
+def _watch_parent(parent_pid: int) -> None:
+    while os.getppid() == parent_pid:
+        time.sleep(PARENT_CHECK_S)
+    os.killpg(0, signal.SIGKILL)  # the server is gone: the job, its workers, all of the group
+
+
+def _process_main(work: Callable[..., Any], args: tuple, messages: multiprocessing.Queue, parent_pid: int) -> None:
     """Entry point of a job process: ``work(*args, report=...)`` returns the result."""
     os.setpgrp()  # its own process group, so stopping the job also stops its workers
+    threading.Thread(target=_watch_parent, args=(parent_pid,), name="watch-server", daemon=True).start()
     try:
         messages.put(("done", work(*args, report=lambda value: messages.put(("progress", value)))))
     except BaseException:  # noqa: BLE001 - report every failure to the server
@@ -54,7 +101,8 @@ class JobProcess:
     def __init__(self, work: Callable[..., Any], args: tuple, name: str, context=None):
         self.context = context or multiprocessing.get_context("spawn")
         self.messages = self.context.Queue()
-        self.process = self.context.Process(target=_process_main, args=(work, args, self.messages), name=name)
+        self.process = self.context.Process(target=_process_main, args=(work, args, self.messages, os.getpid()),
+                                            name=name)
 
     @property
     def exitcode(self) -> int | None:
@@ -62,6 +110,16 @@ class JobProcess:
 
     def run(self, on_progress: Callable[[Any], None], should_stop: Callable[[], bool]) -> tuple[str, Any] | None:
         self.process.start()
+        listed = _registry / str(self.process.pid) if _registry is not None else None
+        if listed is not None:
+            listed.write_text(_start_time(self.process.pid) or "")
+        try:
+            return self._follow(on_progress, should_stop)
+        finally:
+            if listed is not None:
+                listed.unlink(missing_ok=True)
+
+    def _follow(self, on_progress: Callable[[Any], None], should_stop: Callable[[], bool]) -> tuple[str, Any] | None:
         outcome: tuple[str, Any] | None = None
         while outcome is None:
             if should_stop():
