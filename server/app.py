@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import sqlite3
 from pathlib import Path
 from typing import Callable
 
@@ -25,7 +26,7 @@ from server.api.experiments import ExperimentRunner
 from server.guard import MAX_BODY_BYTES, Guard, RedactSecrets
 from server.robot_process import RobotProcess
 from server.settings import Settings, is_loopback
-from server.storage import Recorder, Storage
+from server.storage import Recorder, Storage, is_full
 from server.ws import Telemetry
 from server.ws import router as ws_router
 
@@ -41,7 +42,8 @@ def create_app(settings: Settings) -> FastAPI:
             redact = RedactSecrets(settings.token)
             redact.install()
             stack.callback(redact.remove)
-            storage = Storage(settings.data_dir)
+            storage = Storage(settings.data_dir,
+                              None if settings.max_db_mb is None else int(settings.max_db_mb * 1024 * 1024))
             stack.callback(storage.close)
             jobs.use_registry(settings.data_dir / "jobs")
             session = RobotProcess(settings)
@@ -91,6 +93,15 @@ def create_app(settings: Settings) -> FastAPI:
         # 422 naming the field: loc says where, msg what is wrong; the raw input is not echoed.
         errors = [{"loc": list(e["loc"]), "msg": e["msg"], "type": e["type"]} for e in exc.errors()]
         return JSONResponse(status_code=422, content={"detail": errors})
+
+    @app.exception_handler(sqlite3.Error)
+    async def _storage(request: Request, exc: sqlite3.Error) -> JSONResponse:
+        # What is stored stays readable; what cannot be stored is refused, saying why.
+        if is_full(exc):
+            return JSONResponse(status_code=507, content={"detail": "the disk (or --max-db-mb) is full: nothing new "
+                                                          "can be stored until space is freed"})
+        log.error("storage error: %s", exc)
+        return JSONResponse(status_code=503, content={"detail": f"storage error: {exc}"})
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: StarletteHTTPException):

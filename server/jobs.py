@@ -166,4 +166,7 @@ class JobQueue:
                 self.run_job(job_id)
             except Exception as e:  # noqa: BLE001 - one broken job must not stop the queue
                 log.exception("job %s failed", job_id)
-                self.on_error(job_id, e)
+                try:
+                    self.on_error(job_id, e)
+                except Exception:  # noqa: BLE001 - e.g. a full disk refuses the failure too
+                    log.exception("could not record the failure of job %s", job_id)

@@ -257,6 +257,9 @@ class State(BaseModel):
 
 class Health(BaseModel):
     status: Literal["ok", "degraded"]
+    reason: str | None = None
+    """Why it is degraded (left out when ok): the loop stopped, the robot does not answer,
+    recordings stopped (e.g. "recordings stopped: disk full")."""
     backend: str
     connected: bool
     """The robot answers: on the MBoard the cable, kept current while paused too."""
@@ -473,6 +476,9 @@ class RecordingInfo(BaseModel):
     """Rows committed to disk."""
     dropped: int = 0
     """Updates not recorded because the writer was behind (server.storage.Recorder)."""
+    stopped_reason: str | None = None
+    """Why it stopped by itself ("stopped: disk full", "the server stopped while it
+    recorded"); None while active, when stopped on request or after its max duration."""
     csv_url: str
 
 

@@ -41,6 +41,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--speed", type=_speed, default=1.0, help="simulator time factor, or 'max' (default 1)")
     p.add_argument("--telemetry-hz", type=float, default=30.0, help="WebSocket and 3D frame rate (default 30)")
     p.add_argument("--data-dir", type=Path, default=Path("data"), help="experiments and recordings (default ./data)")
+    p.add_argument("--max-db-mb", type=float, default=None,
+                   help="largest the database may grow, MB (default: as far as the disk allows)")
     p.add_argument("--seed", type=int, default=0, help="simulator seed (default 0)")
     p.add_argument("--engine", choices=("pybullet", "mujoco"), default="pybullet",
                    help="simulator: physics engine (default pybullet; docs/simulation.md)")
@@ -64,6 +66,7 @@ def settings_from_args(args: argparse.Namespace) -> Settings:
         backend=args.backend, host=args.host, port=args.port,
         viser_port=None if args.no_viser else args.viser_port, viser_host=args.viser_host, device=args.device, token=args.token,
         rate_hz=args.rate, speed=args.speed, telemetry_hz=args.telemetry_hz, data_dir=args.data_dir,
+        max_db_mb=args.max_db_mb,
         seed=args.seed, engine=args.engine, physics_dt_s=args.physics_dt, solver_iterations=args.solver_iterations,
         n_cpgs=args.cpgs, experiment_workers=args.experiment_workers,
         allowed_origins=tuple(args.allow_origin), allowed_hosts=tuple(args.allow_host),

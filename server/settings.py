@@ -41,6 +41,8 @@ class Settings(BaseModel):
     telemetry_hz: float = Field(default=30.0, gt=0, le=200)
     """Frames per second sent to each WebSocket client and the 3D view."""
     data_dir: Path = Path("data")
+    max_db_mb: float | None = Field(default=None, gt=0)
+    """The database never grows past this (writes beyond fail as on a full disk); None = the disk."""
     seed: int = 0
     engine: Literal["pybullet", "mujoco"] = "pybullet"
     """The simulator's physics engine (server.backends.simulation.ENGINES)."""

@@ -14,6 +14,7 @@ from __future__ import annotations
 import collections
 import contextlib
 import json
+import logging
 import queue
 import sqlite3
 import threading
@@ -24,6 +25,8 @@ from typing import Any, Iterator
 
 from server.schemas import JobStatus
 
+log = logging.getLogger(__name__)
+
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS experiments (
     id TEXT PRIMARY KEY, name TEXT NOT NULL, trials INTEGER NOT NULL, seed INTEGER NOT NULL,
@@ -32,13 +35,17 @@ CREATE TABLE IF NOT EXISTS experiments (
 );
 CREATE TABLE IF NOT EXISTS recordings (
     id TEXT PRIMARY KEY, name TEXT, created REAL NOT NULL, active INTEGER NOT NULL,
-    header TEXT NOT NULL, rows INTEGER NOT NULL DEFAULT 0, dropped INTEGER NOT NULL DEFAULT 0
+    header TEXT NOT NULL, rows INTEGER NOT NULL DEFAULT 0, dropped INTEGER NOT NULL DEFAULT 0,
+    stopped_reason TEXT
 );
 CREATE TABLE IF NOT EXISTS recording_rows (
     recording_id TEXT NOT NULL, seq INTEGER NOT NULL, line TEXT NOT NULL,
     PRIMARY KEY (recording_id, seq)
 );
 """
+
+
+_RECORDING_COLUMNS = "id, name, created, active, rows, dropped, stopped_reason"
 
 
 def new_id() -> str:
@@ -49,7 +56,8 @@ class Storage:
     """Thread-safe access to the database: one writing connection behind a lock, one
     reading connection per thread."""
 
-    def __init__(self, data_dir: Path):
+    def __init__(self, data_dir: Path, max_bytes: int | None = None):
+        """``max_bytes``: the database never grows past it (writes beyond fail as on a full disk)."""
         data_dir.mkdir(parents=True, exist_ok=True)
         self.data_dir = data_dir
         self.path = data_dir / "hexapod.sqlite3"
@@ -66,8 +74,12 @@ class Storage:
             self._db.execute("PRAGMA synchronous=FULL")
             self._db.executescript(_SCHEMA)
             columns = {r["name"] for r in self._db.execute("PRAGMA table_info(recordings)")}
-            if "dropped" not in columns:  # a database of an earlier version
-                self._db.execute("ALTER TABLE recordings ADD COLUMN dropped INTEGER NOT NULL DEFAULT 0")
+            for column, definition in (("dropped", "INTEGER NOT NULL DEFAULT 0"), ("stopped_reason", "TEXT")):
+                if column not in columns:  # a database of an earlier version
+                    self._db.execute(f"ALTER TABLE recordings ADD COLUMN {column} {definition}")
+            if max_bytes is not None:
+                (page_size,) = self._db.execute("PRAGMA page_size").fetchone()
+                self._db.execute(f"PRAGMA max_page_count={max(1, max_bytes // page_size)}")
         self._mark_interrupted()
 
     def close(self) -> None:
@@ -84,10 +96,11 @@ class Storage:
             self._db.execute("BEGIN IMMEDIATE")
             try:
                 yield self._db
+                self._db.execute("COMMIT")
             except BaseException:
-                self._db.execute("ROLLBACK")
+                if self._db.in_transaction:  # SQLite ends some on its own (a full disk)
+                    self._db.execute("ROLLBACK")
                 raise
-            self._db.execute("COMMIT")
 
     def _write(self, sql: str, params: tuple = ()) -> None:
         with self._lock:
@@ -112,7 +125,8 @@ class Storage:
                 (JobStatus.INTERRUPTED.value, "the server stopped while this job ran", time.time(),
                  JobStatus.QUEUED.value, JobStatus.RUNNING.value),
             )
-            self._db.execute("UPDATE recordings SET active=0 WHERE active=1")
+            self._db.execute("UPDATE recordings SET active=0, stopped_reason=? WHERE active=1",
+                             ("the server stopped while it recorded",))
 
     # --- experiments --------------------------------------------------------------------
 
@@ -187,16 +201,17 @@ class Storage:
     def active_recordings(self) -> int:
         return self._read("SELECT COUNT(*) FROM recordings WHERE active=1")[0][0]
 
-    def stop_recording(self, rec_id: str) -> None:
-        self._write("UPDATE recordings SET active=0 WHERE id=?", (rec_id,))
+    def stop_recording(self, rec_id: str, reason: str | None = None) -> None:
+        """``reason``: why it stopped by itself (None: asked to)."""
+        self._write("UPDATE recordings SET active=0, stopped_reason=? WHERE id=?", (reason, rec_id))
 
     def recording(self, rec_id: str) -> dict[str, Any] | None:
-        rows = self._read("SELECT id, name, created, active, rows, dropped FROM recordings WHERE id=?", (rec_id,))
+        rows = self._read(f"SELECT {_RECORDING_COLUMNS} FROM recordings WHERE id=?", (rec_id,))
         return dict(rows[0]) if rows else None
 
     def recordings(self) -> list[dict[str, Any]]:
         return [dict(r) for r in self._read(
-            "SELECT id, name, created, active, rows, dropped FROM recordings ORDER BY created")]
+            f"SELECT {_RECORDING_COLUMNS} FROM recordings ORDER BY created")]
 
     def recording_rows(self, rec_id: str, start: int, count: int) -> tuple[list[str], list[str]]:
         """The columns and the committed rows ``start`` .. ``start + count - 1`` of a recording
@@ -220,6 +235,11 @@ class Storage:
                 return
             yield "".join(r["line"] + "\n" for r in rows)
             seq = rows[-1]["seq"] + 1
+
+
+def is_full(error: sqlite3.Error) -> bool:
+    """SQLITE_FULL: the disk, or the database's size limit (``max_bytes``)."""
+    return getattr(error, "sqlite_errorname", "") == "SQLITE_FULL" or "full" in str(error)
 
 
 def csv_header() -> list[str]:
@@ -299,6 +319,8 @@ class Recorder:
         self._start_lock = threading.Lock()
         self._active: dict[str, float | None] = {}
         """Recording id -> robot time left (None = until stopped); writer thread only."""
+        self.failure: str | None = None
+        """Why the last write failed ("disk full"); None once one succeeds (server health)."""
         self._thread = threading.Thread(target=self._run, name="recorder", daemon=True)
         self._thread.start()
 
@@ -342,26 +364,35 @@ class Recorder:
                 kind, arg = self._controls.get(timeout=self.FLUSH_S)
             except queue.Empty:
                 kind, arg = "tick", None
-            # Every update queued before a control is written before it acts.
-            while self._rows:
-                last_t = self._add_row(self._rows.popleft(), last_t, pending)
-            if kind != "tick":
-                payload, done = arg
-                self._flush(pending)
-                if kind == "start":
-                    rec_id, max_s = payload
-                    self._active[rec_id] = max_s
-                elif kind == "stop":
-                    self._active.pop(payload, None)
-                    self.storage.stop_recording(payload)
-                done.set()
-                if kind == "close":
-                    for rec_id in self._active:
-                        self.storage.stop_recording(rec_id)
-                    return
-            if time.monotonic() - last_flush >= self.FLUSH_S:
-                self._flush(pending)
-                last_flush = time.monotonic()
+            try:
+                # Every update queued before a control is written before it acts.
+                while self._rows:
+                    last_t = self._add_row(self._rows.popleft(), last_t, pending)
+                if kind != "tick":
+                    self._flush(pending)
+                    self._control(kind, arg[0])
+                if time.monotonic() - last_flush >= self.FLUSH_S:
+                    self._flush(pending)
+                    last_flush = time.monotonic()
+            except sqlite3.Error as e:
+                self._fail(e)
+                pending.clear()
+            finally:
+                if kind != "tick":
+                    arg[1].set()
+            if kind == "close":
+                return
+
+    def _control(self, kind: str, payload: Any) -> None:
+        if kind == "start":
+            rec_id, max_s = payload
+            self._active[rec_id] = max_s
+        elif kind == "stop":
+            self._active.pop(payload, None)
+            self.storage.stop_recording(payload)
+        elif kind == "close":
+            for rec_id in self._active:
+                self.storage.stop_recording(rec_id)
 
     def _add_row(self, snapshot: Any, last_t: float | None, pending: dict[str, list[str]]) -> float:
         if not self._active or snapshot.t == last_t:
@@ -384,6 +415,23 @@ class Recorder:
     def _flush(self, pending: dict[str, list[str]]) -> None:
         with self._drop_lock:
             dropped, self._dropped = self._dropped, 0
-        if pending or dropped:
+        if not (pending or dropped):
+            return
+        try:
             self.storage.append_rows(pending, {rec_id: dropped for rec_id in self._active} if dropped else None)
+        finally:
             pending.clear()
+        self.failure = None
+
+    def _fail(self, error: sqlite3.Error) -> None:
+        """A full disk (or a broken one): the writer goes on; the active recordings stop, each
+        with the reason, and what they stored before stays readable."""
+        reason = "disk full" if is_full(error) else f"storage error: {error}"
+        log.error("recordings stopped: %s", reason)
+        self.failure = reason
+        for rec_id in list(self._active):
+            try:
+                self.storage.stop_recording(rec_id, f"stopped: {reason}")
+            except sqlite3.Error:
+                pass  # still no room: the next server start marks it stopped
+        self._active.clear()

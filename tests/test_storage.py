@@ -110,3 +110,28 @@ def test_the_live_server_refuses_recordings_beyond_its_bound_with_409(tmp_path):
     with sqlite3.connect(tmp_path / "hexapod.sqlite3") as db:
         (mode,) = db.execute("PRAGMA journal_mode").fetchone()
     assert mode == "wal"
+
+
+def test_a_full_disk_stops_the_recordings_with_a_reason_and_the_server_goes_on(tmp_path):
+    # --max-db-mb caps the database as a full disk would: SQLite answers SQLITE_FULL.
+    with LiveServer(tmp_path, "--speed", "max", "--max-db-mb", "0.3") as server, server.client() as api:
+        assert api.get("/api/health").json()["status"] == "ok"
+        api.post("/api/start")
+        rec = api.post("/api/recordings", json={"name": "until full"}).json()
+        stopped = wait_for(lambda: api.get(f"/api/recordings/{rec['id']}").json(), lambda r: not r["active"], 60)
+        assert stopped["active"] is False and stopped["stopped_reason"] == "stopped: disk full", stopped
+        assert stopped["rows"] > 0
+        health = api.get("/api/health").json()
+        assert health["status"] == "degraded" and health["reason"] == "recordings stopped: disk full"
+        # What was written stays readable, whole.
+        assert len(api.get(stopped["csv_url"]).text.splitlines()) == stopped["rows"] + 1
+        # New recordings are refused with 507 once nothing fits (a few may still squeeze in).
+        answers = []
+        for _ in range(20):
+            answers.append(api.post("/api/recordings", json={"name": "more"}))
+            if answers[-1].status_code == 507:
+                break
+        assert answers[-1].status_code == 507 and "full" in answers[-1].json()["detail"], [a.text for a in answers]
+        # The robot never noticed.
+        state = api.get("/api/state").json()
+        assert state["running"] and state["loop"]["errors"] == 0

@@ -21,12 +21,22 @@ def _version() -> str:
 
 
 @router.get("/health", response_model=Health, response_model_exclude_none=True)
-async def health(session: RobotProcess = Depends(get_session)) -> Health:
+async def health(request: Request, session: RobotProcess = Depends(get_session)) -> Health:
     link = session.link_status()  # only a backend with a link has one
     # The link's own view is current even when no update runs; else the last update's.
     connected = bool(link["connected"]) if link is not None else session.latest.connected
-    return Health(status="ok" if session.loop_alive and connected else "degraded",
+    reason = _degraded_reason(request, session, connected)
+    return Health(status="degraded" if reason else "ok", reason=reason,
                   backend=session.robot_name, connected=connected, link=link)
+
+
+def _degraded_reason(request: Request, session: RobotProcess, connected: bool) -> str | None:
+    if not session.loop_alive:
+        return "the control loop has stopped"
+    if not connected:
+        return "the robot does not answer"
+    failure = request.app.state.recorder.failure
+    return None if failure is None else f"recordings stopped: {failure}"
 
 
 @router.get("/state", response_model=State)
