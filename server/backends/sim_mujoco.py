@@ -18,7 +18,8 @@ integrates the model (physics.md §2, the converged MuJoCo prototype):
   slide gets an armature (``FOOT_SLIDE_ARMATURE_KG``), a numerical device rather than a
   physical part: the 29.6 g foot between its spring and the nearly hard floor is the
   model's fastest mode, and without it the walk depends on the step down to fractions of a
-  millisecond (physics.md §3.1).
+  millisecond (physics.md §3.1). It is not free: it slows the foot's own mode (29 → 8 Hz),
+  which moves the damaged walks by a few cm.
 - **Contact** elliptic friction cone (isotropic for sliding feet, physics.md §3.2) with
   impratio 10 (§3.3), nearly hard (solimp 0.99, 0.99, 0.001; solref 0.02, 1: the compliance
   is the foot spring's, not the contact's), sliding friction only (condim 3, as PyBullet's
@@ -53,11 +54,12 @@ from server.backends.simulation import (
 )
 
 URDF_PATH = Path(__file__).resolve().parents[2] / "urdf" / "amosii.urdf"
-#: Inertia of each foot's slide joint beyond the foot's mass (not its weight): with it the
-#: walk converges at 2.5 ms to what the bare foot gives only at tiny steps; without it
-#: Fig. 13 S1 moves by 20 cm between 2 and 0.5 ms; with 0.1 kg, 2.5 ms is still 5 cm off
+#: Inertia of each foot's slide joint beyond the foot's mass (not its weight), kg. With the
+#: bare foot Fig. 13 S1 moves from −72 cm at 2 ms to −51 cm at 0.5 ms; with 0.2 kg the
+#: headline conditions converge at 2.5 ms except the slow healthy P8 (3.0 cm), with 0.4 kg
+#: all of them (within 2.6 cm and 2.8°). 0.2 → 0.4 moves Fig. 10 all at 8 by 7 cm
 #: (docs/simulation.md, "Convergence").
-FOOT_SLIDE_ARMATURE_KG = 0.2
+FOOT_SLIDE_ARMATURE_KG = 0.4
 #: Friction impedance ratio of the elliptic cone (physics.md §3.3).
 IMPRATIO = 10.0
 #: Nearly hard contact: the compliance is the foot spring's, not the floor's (physics.md §2).
@@ -139,8 +141,8 @@ class MuJoCoRobot:
 
     name = "sim"
     engine = "mujoco"
-    #: Physics step: the cheapest converged; at 5 ms Fig. 13 S1 moves by 5 cm against 2.5 ms
-    #: (docs/simulation.md, "Convergence").
+    #: Physics step: the cheapest converged; 5 ms moves Fig. 13 S1 and the healthy P8 walk by
+    #: 4 cm against 2.5 ms (docs/simulation.md, "Convergence").
     DEFAULT_PHYSICS_DT_S = 0.0025
     #: Newton iterations per step at most, MuJoCo's default: it stops at MuJoCo's tolerance,
     #: usually after 2–4. Capping it at 3 moved results by up to 42 cm (physics.md §2).
