@@ -3,8 +3,8 @@ in its own spawned process (experiments: docs/api.md; compensation: docs/compens
 
 A job process never shares the live loop's interpreter: it reports over a multiprocessing
 queue (``("progress", value)`` as often as it likes, then ``("done", result)`` or
-``("failed", traceback)``), and it makes its own process group, so stopping it also stops
-the worker processes it fanned out to.
+``("failed", "Type: message")``, its traceback in the server's log), and it makes its own
+process group, so stopping it also stops the worker processes it fanned out to.
 
 A job never outlives the server: it watches its parent and, the moment the server is gone
 (kill -9, a crash), kills its whole group, workers included. And every job process is
@@ -73,8 +73,15 @@ def _process_main(work: Callable[..., Any], args: tuple, messages: multiprocessi
     threading.Thread(target=_watch_parent, args=(parent_pid,), name="watch-server", daemon=True).start()
     try:
         messages.put(("done", work(*args, report=lambda value: messages.put(("progress", value)))))
-    except BaseException:  # noqa: BLE001 - report every failure to the server
-        messages.put(("failed", traceback.format_exc(limit=5)))
+    except BaseException as e:  # noqa: BLE001 - report every failure to the server
+        traceback.print_exc()  # to the server's log; the job's record gets one line
+        messages.put(("failed", one_line(e)))
+
+
+def one_line(error: BaseException, limit: int = 300) -> str:
+    """``Type: message`` on one line, at most ``limit`` characters: what a job record shows."""
+    text = " ".join(f"{type(error).__name__}: {error}".split())
+    return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
 def stop_process_group(process: multiprocessing.Process) -> None:
@@ -94,7 +101,7 @@ class JobProcess:
 
     ``run`` blocks until the job ends, handing each progress value to ``on_progress``; it
     stops the process when ``should_stop()`` turns true. Returns ``("done", result)``,
-    ``("failed", traceback)`` or None when the process ended (or was stopped) without a word;
+    ``("failed", one line)`` or None when the process ended (or was stopped) without a word;
     ``exitcode`` tells how it ended.
     """
 

@@ -34,3 +34,23 @@ def test_the_list_is_paged_and_can_leave_results_out_and_the_cap_holds(tmp_path)
         assert bare[0]["result"] is None and bare[0]["trials_csv"] == done["trials_csv"]
         assert {k: v for k, v in bare[0].items() if k != "result"} == {k: v for k, v in done.items() if k != "result"}
         assert api.get("/api/experiments", params={"limit": 0}).status_code == 422
+
+
+def test_a_failed_job_says_why_in_one_line_and_the_traceback_goes_to_the_log(tmp_path):
+    with LiveServer(tmp_path) as server, server.client() as api:
+        # A setting the experiment module lets through and then divides by.
+        job_id = api.post("/api/experiments", json={**TINY, "settings": {**TINY["settings"], "path_every": 0}}).json()["id"]
+        job = wait_for(lambda: api.get(f"/api/experiments/{job_id}").json(), lambda j: j["status"] == "failed", 90)
+        assert job["status"] == "failed"
+        assert job["error"].startswith("ZeroDivisionError") and "\n" not in job["error"] and "/" not in job["error"]
+        assert "Traceback" in server.output()
+
+
+def test_the_compensation_cap_holds_under_concurrent_requests(tmp_path):
+    from server.api.compensate import MAX_PENDING as MAX_COMPENSATIONS
+
+    slow = {"damage": {"LM": "lifted"}, "method": "sa", "budget": 2000, "base_period": 4}
+    with LiveServer(tmp_path) as server, server.client() as api:
+        with concurrent.futures.ThreadPoolExecutor(12) as pool:
+            statuses = list(pool.map(lambda _: api.post("/api/compensate", json=slow).status_code, range(12)))
+        assert sorted(statuses) == [202] * MAX_COMPENSATIONS + [409] * (12 - MAX_COMPENSATIONS)

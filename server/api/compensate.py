@@ -98,13 +98,13 @@ class CompensationRunner:
             job = self._jobs.get(job_id)
             return dict(job) if job else None
 
-    def pending(self) -> int:
-        with self._lock:
-            return sum(j["status"] in (JobStatus.QUEUED, JobStatus.RUNNING) for j in self._jobs.values())
-
-    def submit(self, request: dict[str, Any]) -> str:
+    def submit(self, request: dict[str, Any]) -> str | None:
+        """Queue a job; None when MAX_PENDING are queued or running (counted with the insert
+        under one lock, so concurrent requests cannot pass the cap)."""
         job_id = uuid.uuid4().hex[:12]
         with self._lock:
+            if sum(j["status"] in (JobStatus.QUEUED, JobStatus.RUNNING) for j in self._jobs.values()) >= MAX_PENDING:
+                return None
             finished = sorted((j for j in self._jobs.values() if j["finished"] is not None), key=lambda j: j["created"])
             for old in finished[: max(0, len(finished) - KEEP_FINISHED + 1)]:
                 del self._jobs[old["id"]]
@@ -245,14 +245,14 @@ def create(body: CompensateCreate, runner: CompensationRunner = Depends(_runner)
         # The live state, not the request, is what does not fit: a conflict.
         raise HTTPException(409, f"the live master's period {base_period} is no gait period "
                                  f"({', '.join(map(str, PERIODS))}); give base_period")
-    if runner.pending() >= MAX_PENDING:
-        raise HTTPException(409, f"{MAX_PENDING} compensation jobs are already queued or running; wait or cancel one")
     request = {
         "damage": {leg: getattr(mode, "value", mode) for leg, mode in sorted(damage.items())},
         "cpgs": body.cpgs, "method": body.method.value, "budget": body.budget, "seed": body.seed,
         "base_period": base_period, "settings": body.settings, "apply": body.apply,
     }
     job_id = runner.submit(request)
+    if job_id is None:
+        raise HTTPException(409, f"{MAX_PENDING} compensation jobs are already queued or running; wait or cancel one")
     return CompensationCreated(id=job_id, url=f"/api/compensate/{job_id}")
 
 
