@@ -72,7 +72,7 @@ class PyBulletRobot:
     DEFAULT_PHYSICS_DT_S = 0.0025
     #: Constraint solver iterations per step (contacts and joint limits only: the servos
     #: and the foot springs are forces, not constraints).
-    DEFAULT_SOLVER_ITERATIONS = 10
+    DEFAULT_SOLVER_ITERATIONS = 20
     #: Parts of the physical spec this engine cannot model (it refuses them when set).
     UNMODELLED_PHYSICS = ("servo.backlash_rad",)
     #: Paused, the simulated world simply does not step: the posture holds by itself.
