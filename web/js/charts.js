@@ -134,7 +134,7 @@ export function drawBars(canvas, groups, { yLabel = "lateral deviation (cm)" } =
       ctx.globalAlpha = 1;
       // The mean above the bar (as in the paper) and above every trial's dot.
       ctx.fillStyle = "#1d2430"; ctx.textBaseline = "bottom"; ctx.font = "bold 12px system-ui, sans-serif";
-      ctx.fillText(mean.toFixed(1), cx, Y(Math.max(mean, ...g.values)) - 5);
+      ctx.fillText(fixed(mean, 1), cx, Y(Math.max(mean, ...g.values)) - 5);
       ctx.font = FONT;
       ctx.fillStyle = "#1d2430";
       g.values.forEach((v, k) => {

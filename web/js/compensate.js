@@ -25,7 +25,7 @@ const ACTIVE = new Set(["queued", "running"]);
 
 function centimetres(walk) {
   const dev = walk && walk.lateral_deviation_m;
-  return typeof dev === "number" ? `${(100 * dev).toFixed(1)} cm` : "did not arrive";
+  return typeof dev === "number" ? `${fixed(100 * dev, 1)} cm` : "did not arrive";
 }
 
 export class CompensatePanel {

@@ -1,7 +1,7 @@
 // CPG panel: grouping (1/3/6), gait presets, and per CPG its period, M-neuron (clients),
 // control strength μ and whether its orbit has converged (amosii.md §1, §5).
 
-import { GAITS, CPG_COLOURS, cpgName, periodLabel, describeCpgs } from "./model.js";
+import { GAITS, CPG_COLOURS, cpgName, periodLabel, describeCpgs, fixed } from "./model.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -116,14 +116,14 @@ export class CpgPanel {
         if (v.sync) this.showSync(v.sync, v.period, !!c.synchronized);
       }
 
-      const mu = typeof c.mu === "number" ? c.mu.toFixed(4) : "—";
+      const mu = typeof c.mu === "number" ? fixed(c.mu, 4) : "—";
       let badge;
       if (c.synchronized) badge = `<span class="badge ok">follows master</span>`;
       else if (c.period === null) badge = `<span class="badge chaos">chaotic</span>`;
       else if (c.converged) badge = `<span class="badge ok">orbit converged</span>`;
       else if (c.converged === false) badge = `<span class="badge wait">converging…</span>`;
       else badge = "";  // not known (a replayed recording keeps no convergence)
-      const x1 = c.output ? c.output[0].toFixed(3) : "—";
+      const x1 = c.output ? fixed(c.output[0], 3) : "—";
       v.stat.innerHTML = `<span>μ ${mu}</span><span>x₁ ${x1}</span>${badge}`;
     });
   }

@@ -4,6 +4,7 @@
 // so this view lists runs from before a restart too.
 
 import { drawBars, drawTrajectories } from "./charts.js";
+import { fixed } from "./model.js";
 import { PALETTE } from "./palette.js";
 
 const $ = (id) => document.getElementById(id);
@@ -313,7 +314,7 @@ function groupTrials(trials) {
   return [...byLabel.values()];
 }
 
-const cm = (m) => (typeof m === "number" ? (m * 100).toFixed(1) : "—");
+const cm = (m) => (typeof m === "number" ? fixed(m * 100, 1) : "—");
 
 // summary: {condition: {trials, arrived, abs_deviation_mean_m, abs_deviation_std_m,
 // deviation_mean_m, speed_mean_m_s, heading_change_mean_deg}}.
@@ -326,7 +327,7 @@ function summaryTable(summary) {
     const tr = body.insertRow();
     const sd = typeof s.abs_deviation_std_m === "number" ? ` ± ${cm(s.abs_deviation_std_m)}` : "";
     for (const text of [label, `${s.arrived} / ${s.trials}`, `${cm(s.abs_deviation_mean_m)}${sd}`, cm(s.deviation_mean_m),
-      cm(s.speed_mean_m_s), typeof s.heading_change_mean_deg === "number" ? s.heading_change_mean_deg.toFixed(1) : "—"]) {
+      cm(s.speed_mean_m_s), typeof s.heading_change_mean_deg === "number" ? fixed(s.heading_change_mean_deg, 1) : "—"]) {
       tr.insertCell().textContent = text;
     }
   }
