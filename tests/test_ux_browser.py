@@ -61,7 +61,7 @@ def test_keyboard_shortcuts_and_their_overlay(browser, paused):
     expect(overlay).to_be_hidden()
 
     page.keyboard.press("p")  # start
-    assert wait_for(lambda: state(paused)["running"], bool)
+    assert wait_for(lambda: state(paused)["running"], bool, 15)
     page.wait_for_function("window.dashboard.liveFrame.running && window.dashboard.liveFrame.step > 30")
     page.keyboard.press("f")  # freeze: the plots hold while frames go on arriving
     expect(page.get_by_role("button", name="▶ Resume")).to_be_visible()
@@ -72,15 +72,15 @@ def test_keyboard_shortcuts_and_their_overlay(browser, paused):
     page.keyboard.press("f")
     page.wait_for_function(f"window.dashboard.plots.cpgPlot.plot.data[0].at(-1) > {held[-1]}")
     page.keyboard.press("p")  # pause
-    assert wait_for(lambda: state(paused)["running"], lambda r: r is False) is False
+    assert wait_for(lambda: state(paused)["running"], lambda r: r is False, 15) is False
     page.keyboard.press("Backspace")  # reset
-    assert wait_for(lambda: state(paused)["step"], lambda s: s == 0) == 0
+    assert wait_for(lambda: state(paused)["step"], lambda s: s == 0, 15) == 0
 
     # Escape is still the e-stop, and P then says why it cannot start.
     page.keyboard.press("?")
     page.keyboard.press("Escape")
     expect(overlay).to_be_hidden()
-    assert wait_for(lambda: state(paused)["estop"], bool)
+    assert wait_for(lambda: state(paused)["estop"], bool, 15)
     page.keyboard.press("p")
     expect(page.locator(".toast.error")).to_contain_text("Clear the e-stop first")
     assert not state(paused)["running"]

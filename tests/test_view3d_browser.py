@@ -48,10 +48,10 @@ def test_the_embedded_view_shows_the_robot_and_the_dashboard_words_its_notices(b
     expect(switch).to_have_attribute("aria-pressed", "true")
     switch.click()
     expect(switch).to_have_attribute("aria-pressed", "false")
-    assert wait_for(lambda: follow(server), lambda f: f is False) is False
+    assert wait_for(lambda: follow(server), lambda f: f is False, 15) is False
     switch.click()
     expect(switch).to_have_attribute("aria-pressed", "true")
-    assert wait_for(lambda: follow(server), lambda f: f is True) is True
+    assert wait_for(lambda: follow(server), lambda f: f is True, 15) is True
     page.wait_for_function("window.dashboard.frame.odometry.distance_m > 0.1", timeout=30_000)
     page.mouse.move(0, 0)
     time.sleep(6)  # the reloaded viewer fades its scene in (slowly on a busy machine)
@@ -94,14 +94,14 @@ def test_a_replay_shows_its_robot_in_the_3d_view(browser, server):
     expect(page.frame_locator("#viser").locator("canvas").first).to_be_visible(timeout=20_000)
     page.get_by_role("tab", name="Experiments").click()
     page.get_by_role("button", name="Replay for the 3D view").click()
-    assert wait_for(lambda: view_state(server)["replay"], lambda r: r == {"recording": rec["id"], "row": 0})
+    assert wait_for(lambda: view_state(server)["replay"], lambda r: r == {"recording": rec["id"], "row": 0}, 15)
     page.wait_for_function("window.dashboard.liveFrame.odometry.distance_m > 0.4", timeout=30_000)
     page.locator("#replay-scrub").fill("50")
-    assert wait_for(lambda: view_state(server)["replay"], lambda r: r and r["row"] == 50)["row"] == 50
+    assert wait_for(lambda: view_state(server)["replay"], lambda r: r and r["row"] == 50, 15)["row"] == 50
     page.mouse.move(0, 0)
     time.sleep(6)  # the viewer, hidden on the Experiments tab, catches up with the scene
     page.locator(".view3d").screenshot(path=str(screenshots() / "replay3d.png"))
     page.get_by_role("button", name="Back to live").click()
-    assert wait_for(lambda: view_state(server)["replay"], lambda r: r is None) is None
+    assert wait_for(lambda: view_state(server)["replay"], lambda r: r is None, 15) is None
     problems.assert_none()
     page.close()
