@@ -3,8 +3,9 @@
 
 For each engine of ``server.backends.simulation.ENGINES``, on the same walking tripod:
 controller + backend (``LocomotionController.step`` + ``apply``), the backend alone (servo
-targets, physics, observation) and bare physics stepping of the same walking model (the
-engine's own step call only, the servos keeping their last targets). Simulated seconds per
+targets, physics, observation) and bare physics stepping of the same model after the walk
+(the engine's own step call only, the servos holding their last targets: the robot stands,
+which for MuJoCo costs less than half of walking per step). Simulated seconds per
 wall second; each figure the best of ``--repeats`` rounds, the engines taking turns within a
 round, since a shared machine only ever slows a run down and slows both alike.
 
@@ -66,7 +67,7 @@ def main() -> None:
 
     sim_s = updates * robots[engines[0]].control_dt_s
     print(f"simulated {sim_s:.0f} s per measurement, best of {args.repeats} rounds; x real time (one core)")
-    header = "| engine | physics step | solver iterations | controller + backend | backend | bare physics |"
+    header = "| engine | physics step | solver iterations | controller + backend | backend | bare physics (standing) |"
     print(header)
     print("|---|---|---|---|---|---|")
     for engine, robot in robots.items():
