@@ -214,16 +214,16 @@ def test_servo_step_response_obeys_the_spec(engine):
     assert abs(errors[-1]) < math.radians(0.2), "holds the target"
 
 
-def _held_leg_errors(engine: str, physics, leg: str = "LF", held: bool = True) -> np.ndarray:
+def _held_leg_errors(engine: str, physics, leg: str = "LF", held: bool = True, seconds: float = 3.0) -> np.ndarray:
     """Target − angle of ``leg``'s CTr and FTi, held up and stretched out (femur 30° up,
-    tibia nearly straight) against its own weight for 3 s; the other five legs stand.
-    ``held``: check the foot stayed in the air."""
+    tibia nearly straight) against its own weight for ``seconds``; the other five legs
+    stand. ``held``: check the foot stayed in the air."""
     i = LEGS.index(leg)
     q = commands_to_joint_angles(standing_commands())
     q[CTR.start + i], q[FTI.start + i] = math.radians(-30), math.radians(20)
     u = joint_angles_to_commands(q)
     with open_sim_robot(engine, physics=physics) as r:
-        for _ in range(60):
+        for _ in range(int(round(seconds / r.control_dt_s))):
             obs = r.apply(u)
         assert not (held and obs.contacts[i])
         return r.joint_targets[[CTR.start + i, FTI.start + i]] - obs.joints[[CTR.start + i, FTI.start + i]]
@@ -231,16 +231,19 @@ def _held_leg_errors(engine: str, physics, leg: str = "LF", held: bool = True) -
 
 def test_servo_holds_a_load_by_its_stiffness_and_yields_past_its_cap(engine):
     """Under the leg's weight the servo gives way by load / k: half the stiffness, twice the
-    error; a cap well above the load (a tenth of the spec's) changes nothing, a cap below it
-    (on every servo) lets the joint fall."""
-    k = AMOSII.servo.stiffness_nm_per_rad
+    error; a cap well above the load (a tenth of the spec's, same damping, so a slower
+    servo given the time to get there) changes nothing; a cap below it (on every servo)
+    lets the joint fall."""
+    servo = AMOSII.servo
+    k, b = servo.stiffness_nm_per_rad, servo.damping_nm_s_per_rad
     error = _held_leg_errors(engine, AMOSII)
     load_nm = k * abs(error[0])
     assert load_nm > 0.05, "the stretched leg loads its CTr servo"
     soft = _held_leg_errors(engine, AMOSII.with_overrides({"servo.stiffness_nm_per_rad": k / 2}))
     assert soft[0] == pytest.approx(2 * error[0], rel=0.1)
-    capped = _held_leg_errors(engine, AMOSII.with_overrides({"servo.torque_cap_nm": 10 * load_nm}))
-    np.testing.assert_allclose(capped, error, rtol=0.1)
+    cap = 10 * load_nm
+    capped = AMOSII.with_overrides({"servo.torque_cap_nm": cap, "servo.no_load_speed_rad_s": cap / b})
+    np.testing.assert_allclose(_held_leg_errors(engine, capped, seconds=6.0), error, rtol=0.05)
     weak = _held_leg_errors(engine, AMOSII.with_overrides({"servo.torque_cap_nm": load_nm / 2}), held=False)
     assert np.abs(weak).max() > math.radians(5), "past its cap the joint yields"
 
