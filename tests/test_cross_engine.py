@@ -4,14 +4,12 @@ beside each engine's own outputs (server.experiments.cross_engine)."""
 from __future__ import annotations
 
 import csv
-import importlib.util
 
 import pytest
 
 from server.backends.simulation import ENGINES
 from server.cli import main as cli_main
 
-pytestmark = pytest.mark.skipif(any(importlib.util.find_spec(e) is None for e in ENGINES), reason="needs every engine")
 
 
 def test_both_engines_side_by_side_with_the_paper(tmp_path, capsys):

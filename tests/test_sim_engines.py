@@ -4,13 +4,12 @@ seed, command safety, the three damage modes, a healthy walk, and the servo and 
 obeying ``physical_spec`` — the no-load speed from the back-EMF damping, the stiffness from
 the step response, the torque cap, the foot's spring rate.
 
-Each test runs on every engine of ``simulation.ENGINES``; MuJoCo's are skipped where the
-optional ``mujoco`` package is missing.
+Each test runs on every engine of ``simulation.ENGINES`` (``mujoco`` is in the test extra:
+a missing engine fails here, it is not skipped).
 """
 
 from __future__ import annotations
 
-import importlib.util
 import math
 
 import numpy as np
@@ -25,11 +24,9 @@ from server.backends.physical_spec import AMOSII
 from server.backends.simulation import ENGINES, PerturbationSpec, open_sim_robot
 
 WARMUP = 1200  # controller updates until the tripod is exactly periodic (amosii.md §10)
-INSTALLED = [e for e in ENGINES if importlib.util.find_spec(e) is not None]
-ENGINE_PARAMS = [pytest.param(e, marks=pytest.mark.skipif(e not in INSTALLED, reason=f"{e} not installed")) for e in ENGINES]
 
 
-@pytest.fixture(params=ENGINE_PARAMS)
+@pytest.fixture(params=ENGINES)
 def engine(request) -> str:
     return request.param
 
@@ -77,10 +74,8 @@ def test_standing_observation(robot, engine):
 
 def test_engines_build_the_same_body():
     """Same URDF and spec: the same mass and, standing, the same height within 2 mm."""
-    if len(INSTALLED) < 2:
-        pytest.skip("needs two engines")
     masses, heights = [], []
-    for engine in INSTALLED:
+    for engine in ENGINES:
         with open_sim_robot(engine) as r:
             masses.append(r.mass_kg)
             heights.append(r.reset(0).pose[2])
