@@ -163,3 +163,28 @@ def test_a_refusal_is_worded_for_the_page_not_for_a_script(browser, paused):
     problems.failed_responses, problems.console_errors = [], []
     problems.assert_none()
     page.close()
+
+
+def test_an_experiment_condition_walks_live_beside_its_trials(browser, paused):
+    settings = {"n_cpgs": 3, "periods": [6, 6, 6], "synchronized": [True, True], "damage": {"RH": "ctr_locked"},
+                "distance_m": 0.05, "max_time_s": 20, "warmup_updates": 100, "settle_s": 0.5}
+    with paused.client() as api:
+        job = api.post("/api/experiments", json={"name": "custom", "trials": 1, "seed": 0, "settings": settings}).json()
+        done = wait_for(lambda: api.get(f"/api/experiments/{job['id']}").json(), lambda j: j["status"] == "done", 120, 0.5)
+    assert done["status"] == "done"
+    page, problems = open_dashboard(browser, paused)
+    page.get_by_role("tab", name="Experiments").click()
+    page.locator(f'#exp-list li[data-id="{job["id"]}"] button.show').click()
+    page.get_by_role("button", name="Walk custom live").click()
+    status = page.locator("#exp-live")
+    expect(status).to_contain_text("custom: live walk from the origin")
+    expect(status).to_contain_text("the experiment's mean", timeout=60_000)
+    page.mouse.move(0, 0)
+    page.locator("#view-experiments .col-wide .panel").screenshot(path=str(screenshots() / "experiment-live.png"))
+    live = page.evaluate("window.dashboard.experiments.live.walk")
+    assert live["distance"] == 0.05 and live["predicted"] == done["result"]["summary"]["custom"]["deviation_mean_m"]
+    s = state(paused)
+    assert s["running"] and [c["period"] for c in s["cpgs"]] == [6, 6, 6] and s["legs"]["RH"]["damage"] == "ctr_locked"
+    httpx.delete(paused.url + "/api/legs/RH/damage", timeout=5).raise_for_status()
+    problems.assert_none()
+    page.close()

@@ -13,6 +13,7 @@
 import { drawTrajectories } from "./charts.js";
 import { AFTER, BEFORE, PALETTE } from "./palette.js";
 import { fixed, legDamage, LEGS, settingLabel } from "./model.js";
+import { LiveWalk, showWalk } from "./livewalk.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -108,58 +109,20 @@ export class CompensatePanel {
   async applyAndWalk() {
     if (!(await this.applyBest())) return;
     if (!(await this.app.send("POST", "/api/reset")) || !(await this.app.send("POST", "/api/start", undefined, "running"))) return;
-    const after = this.job.result.after;
-    this.live = { distance: this.job.request.settings.distance_m || 2.0, predicted: after.lateral_deviation_m,
-      points: [], last: null, result: null, fromOrigin: false };
+    this.live = new LiveWalk(this.job.request.settings.distance_m || 2.0, this.job.result.after.lateral_deviation_m);
     this.showLive("live walk from the origin: starting…");
   }
 
-  // Frames after the reset: the path along / across the line, and the deviation where the
-  // walk has come the search's distance (interpolated between two frames, as the search does).
+  // Frames after the reset feed the live walk (livewalk.js), drawn with the predicted ones.
   followLiveWalk(f) {
-    const live = this.live;
-    const o = f && f.odometry;
-    if (!live || live.result !== null || !o || f.step === live.last?.step) return;
-    if (!live.fromOrigin) {
-      if (o.distance_m > 0.05) return;  // a frame from before the reset
-      live.fromOrigin = true;
-    }
-    const point = [o.distance_m, o.lateral_deviation_m];
-    const before = live.points[live.points.length - 1];
-    live.points.push(point);
-    live.last = f;
-    if (point[0] >= live.distance && before) {
-      const k = (live.distance - before[0]) / (point[0] - before[0] || 1);
-      live.result = before[1] + k * (point[1] - before[1]);
-    }
-    this.showLiveWalk();
+    if (!this.live || !this.live.feed(f)) return;
+    const { text, verdict } = this.live.describe();
+    this.showLive(text, verdict);
     this.drawResult();
   }
 
-  showLiveWalk() {
-    const { distance, predicted, points, result } = this.live;
-    const at = `${fixed(distance, 1)} m`;
-    if (result === null) {
-      const done = points.length ? points[points.length - 1][0] : 0;
-      this.showLive(`live walk from the origin: ${fixed(Math.max(0, done), 2)} of ${at}…`);
-      return;
-    }
-    const cm = (m) => (typeof m === "number" ? `${fixed(100 * m, 1)} cm` : "did not arrive");
-    const held = typeof predicted === "number" && Math.abs(result - predicted) <= Math.max(0.05, 0.5 * Math.abs(predicted));
-    this.showLive(`live walk from the origin: ${cm(result)} at ${at}, predicted ${cm(predicted)}`,
-      held ? ["held", "the prediction held"] : ["missed", "the live walk differs from the prediction"]);
-  }
-
   showLive(text, verdict = null) {
-    const box = $("comp-live");
-    box.hidden = false;
-    box.textContent = `${text}${verdict ? " · " : ""}`;
-    if (verdict) {
-      const mark = document.createElement("span");
-      mark.className = verdict[0];
-      mark.textContent = verdict[1];
-      box.append(mark);
-    }
+    showWalk($("comp-live"), text, verdict);
   }
 
   show() {

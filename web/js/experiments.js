@@ -4,8 +4,9 @@
 // so this view lists runs from before a restart too.
 
 import { drawBars, drawTrajectories } from "./charts.js";
-import { fixed } from "./model.js";
+import { fixed, LEGS } from "./model.js";
 import { PALETTE } from "./palette.js";
+import { LiveWalk, showWalk } from "./livewalk.js";
 
 const $ = (id) => document.getElementById(id);
 
@@ -217,7 +218,8 @@ export class ExperimentsView {
     if (this.chartsObserver) this.chartsObserver.disconnect();
     this.chartsObserver = new ResizeObserver(drawAll);
     this.chartsObserver.observe(charts);
-    box.append(summaryTable(job.result.summary || {}));
+    const settings = job.result.conditions || {};
+    box.append(summaryTable(job.result.summary || {}, settings, (label) => this.walkLive(label, settings[label], job.result.summary[label])));
     if (job.figures.length) {
       // The server's own figures (PNG, matplotlib): the same data, for reports.
       const details = document.createElement("details");
@@ -273,6 +275,29 @@ export class ExperimentsView {
     }));
   }
 
+  // One condition of a finished experiment on the live robot, from the origin after the
+  // reset's warm-up, measured as the trials were (livewalk.js) beside their mean.
+  async walkLive(label, c, summary) {
+    const steps = [
+      ["PUT", "/api/network", { cpgs: c.n_cpgs }],
+      ...LEGS.map((leg) => (c.damage[leg] ? ["PUT", `/api/legs/${leg}/damage`, { mode: c.damage[leg] }] : ["DELETE", `/api/legs/${leg}/damage`])),
+      ...c.periods.map((period, i) => ["PATCH", `/api/cpgs/${i}`, i ? { period, synchronized: c.synchronized[i - 1] } : { period }]),
+      ["PUT", "/api/drive", { direction: c.drive }],
+      ["POST", "/api/reset"],
+      ["POST", "/api/start"],
+    ];
+    this.live = null;
+    for (const [method, path, body] of steps) if (!(await this.app.send(method, path, body))) return;
+    this.live = { label, walk: new LiveWalk(c.distance_m, summary.deviation_mean_m) };
+    showWalk($("exp-live"), `${label}: live walk from the origin: starting…`);
+  }
+
+  onLiveFrame(f) {
+    if (!this.live || !this.live.walk.feed(f)) return;
+    const { text, verdict } = this.live.walk.describe("the experiment's mean");
+    showWalk($("exp-live"), `${this.live.label}: ${text}`, verdict);
+  }
+
   async startRecording() {
     await this.app.send("POST", "/api/recordings", {});
     this.refresh();
@@ -317,11 +342,12 @@ function groupTrials(trials) {
 const cm = (m) => (typeof m === "number" ? fixed(m * 100, 1) : "—");
 
 // summary: {condition: {trials, arrived, abs_deviation_mean_m, abs_deviation_std_m,
-// deviation_mean_m, speed_mean_m_s, heading_change_mean_deg}}.
-function summaryTable(summary) {
+// deviation_mean_m, speed_mean_m_s, heading_change_mean_deg}}; walk(label): the condition
+// walked live (a button per condition whose settings the result holds).
+function summaryTable(summary, conditions, walk) {
   const table = document.createElement("table");
   table.innerHTML = `<thead><tr><th>condition</th><th>arrived</th><th>|deviation| cm (mean ± sd)</th>
-    <th>signed deviation cm</th><th>speed cm/s</th><th>heading change °</th></tr></thead><tbody></tbody>`;
+    <th>signed deviation cm</th><th>speed cm/s</th><th>heading change °</th><th></th></tr></thead><tbody></tbody>`;
   const body = table.tBodies[0];
   for (const [label, s] of Object.entries(summary)) {
     const tr = body.insertRow();
@@ -329,6 +355,17 @@ function summaryTable(summary) {
     for (const text of [label, `${s.arrived} / ${s.trials}`, `${cm(s.abs_deviation_mean_m)}${sd}`, cm(s.deviation_mean_m),
       cm(s.speed_mean_m_s), typeof s.heading_change_mean_deg === "number" ? fixed(s.heading_change_mean_deg, 1) : "—"]) {
       tr.insertCell().textContent = text;
+    }
+    const cell = tr.insertCell();
+    if (conditions[label]) {
+      const b = document.createElement("button");
+      b.className = "btn small-left";
+      b.textContent = "Walk it live";
+      b.title = "Load this condition into the live robot (network, periods, M-neurons, damage, drive), reset, "
+        + "walk, and compare its deviation with the experiment's";
+      b.setAttribute("aria-label", `Walk ${label} live`);
+      b.addEventListener("click", () => walk(label));
+      cell.append(b);
     }
   }
   return table;

@@ -75,6 +75,7 @@ const framePanels = [new CpgPanel(app), new LegsPanel(app), app.plots, app.compe
 const panels = [runControls, ...framePanels];
 app.renderFrame = () => { for (const p of framePanels) p.render(app.frame); };
 const experiments = new ExperimentsView(app);
+app.experiments = experiments;
 const view3d = new View3dPanel(app);
 new Shortcuts(app);
 
@@ -137,6 +138,7 @@ function onFrame(frame) {
     requestAnimationFrame(() => {
       drawQueued = false;
       runControls.render(app.liveFrame);
+      experiments.onLiveFrame(app.liveFrame);
       if (!app.replay.active) app.renderFrame();
     });
   }
