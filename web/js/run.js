@@ -105,7 +105,9 @@ export class RunControls {
       $("estop-banner").hidden = !f.estop;
     }
     if (!p.isHeld("drive")) this.showDrive(f.drive);
-    $("clock-t").textContent = `t ${f.t.toFixed(1)} s · update ${f.step}`;
+    const clock = $("clock-t");
+    clock.textContent = `t ${f.t.toFixed(1)} s · update ${f.step}${f.estop ? " · e-stop" : f.running ? "" : " · paused"}`;
+    clock.title = "t: the robot's time; update: controller updates since the last reset";
     const loop = f.loop;
     if (loop) {
       const target = loop.target_hz === null ? "unpaced" : `${loop.target_hz.toFixed(0)} Hz`;
