@@ -27,8 +27,9 @@ integrates the model (physics.md §2, the converged MuJoCo prototype):
   self-collision).
 - **Solver** Newton with MuJoCo's tolerance, ``implicitfast`` integrator.
 
-``mujoco`` is an optional dependency (``pip install -e '.[mujoco]'``): only this module
-imports it, and ``simulation.open_sim_robot`` imports this module only for engine "mujoco".
+``mujoco`` is an optional dependency (``pip install -e '.[mujoco]'``, 3.3 or later for the
+model-editing API used here, tested on 4.1): only this module imports it, and
+``simulation.open_sim_robot`` imports this module only for engine "mujoco".
 """
 
 from __future__ import annotations
