@@ -2,22 +2,14 @@
 
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version
-
 from fastapi import APIRouter, Depends, Request
 
 from server.api.deps import get_session
+from server.cli import package_version
 from server.schemas import Config, Health, State, Trajectory
 from server.robot_process import RobotProcess
 
 router = APIRouter(prefix="/api", tags=["state"])
-
-
-def _version() -> str:
-    try:
-        return version("hexapod-cpg")
-    except PackageNotFoundError:
-        return "0+unknown"
 
 
 @router.get("/health", response_model=Health, response_model_exclude_none=True)
@@ -61,6 +53,6 @@ async def config(request: Request) -> Config:
         speed=request.app.state.session.speed,
         telemetry_hz=settings.telemetry_hz,
         token_required=settings.token is not None,
-        version=_version(),
+        version=package_version(),
         sim=request.app.state.session.sim_config(),
     )
