@@ -29,6 +29,8 @@ log = logging.getLogger(__name__)
 
 #: How often a job process looks whether the server is still there.
 PARENT_CHECK_S = 0.5
+#: Nice value of job processes and their workers (inherited): below the server's.
+JOB_NICE = 5
 
 _registry: Path | None = None
 """Where running job processes are listed (one file per pid, holding its start time)."""
@@ -70,6 +72,10 @@ def _watch_parent(parent_pid: int) -> None:
 def _process_main(work: Callable[..., Any], args: tuple, messages: multiprocessing.Queue, parent_pid: int) -> None:
     """Entry point of a job process: ``work(*args, report=...)`` returns the result."""
     os.setpgrp()  # its own process group, so stopping the job also stops its workers
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, JOB_NICE)  # batch work: after the control path and the API
+    except (AttributeError, OSError):
+        pass
     threading.Thread(target=_watch_parent, args=(parent_pid,), name="watch-server", daemon=True).start()
     try:
         messages.put(("done", work(*args, report=lambda value: messages.put(("progress", value)))))

@@ -25,6 +25,7 @@ import concurrent.futures
 import itertools
 import logging
 import multiprocessing
+import os
 import queue
 import sys
 import threading
@@ -34,7 +35,7 @@ from multiprocessing.connection import Connection
 from typing import Any, Callable
 
 from server.schemas import SimConfig
-from server.session import CommandError, RobotSession, Snapshot
+from server.session import PACED_NICE, CommandError, RobotSession, Snapshot
 from server.settings import Settings
 
 log = logging.getLogger(__name__)
@@ -303,6 +304,13 @@ def _serve(settings: Settings, conn: Connection, log_level: int) -> None:
     logging.basicConfig(level=log_level, format="%(asctime)s %(levelname)s %(name)s [robot]: %(message)s")
     sys.setswitchinterval(SWITCH_INTERVAL_S)
     _set_process_name(PROCESS_NAME)
+    # Every thread of this process is on the control path: the pipe threads share the loop's
+    # interpreter, and one of them descheduled while it holds the GIL delays the loop. They
+    # inherit this priority; the loop thread sets its own (server.session._set_priority).
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, PACED_NICE)
+    except (AttributeError, OSError) as e:
+        log.info("robot process at normal priority (%s)", e)
     try:
         session = RobotSession(settings)
     except Exception as e:  # noqa: BLE001 - reported to the server, which refuses to start

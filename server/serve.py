@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 from pathlib import Path
 
@@ -86,5 +87,20 @@ def run(args: argparse.Namespace) -> int:
     from server.app import create_app
 
     logging.basicConfig(level=args.log_level.upper(), format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    _raise_priority()
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port, log_level=args.log_level)
     return 0
+
+
+#: Nice value of the server (the web side): the e-stop and the telemetry go through it, so it
+#: comes before batch work on a busy machine. The robot process raises itself further, job
+#: processes lower themselves (server.jobs.JOB_NICE).
+SERVER_NICE = -5
+
+
+def _raise_priority() -> None:
+    """Linux, with the privilege (else the server runs at normal priority)."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, 0, SERVER_NICE)
+    except (AttributeError, OSError) as e:
+        logging.getLogger(__name__).info("server at normal priority (%s)", e)

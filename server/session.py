@@ -628,13 +628,25 @@ class RobotSession:
 MAX_CATCH_UP_S = 0.25
 #: Nice value of the paced loop thread (lower = more CPU when the machine is busy).
 PACED_NICE = -10
+#: Real-time (SCHED_FIFO) priority of the paced loop thread where the system allows it.
+PACED_RT_PRIORITY = 10
 
 
 def _set_priority(paced: bool) -> None:
-    """A paced loop gets priority over the web threads and other processes, so it keeps its
-    rate on a busy machine (Linux; needs the privilege, else it runs at normal priority).
-    Unpaced (speed max) it has no rate to keep and runs at normal priority: raised, it
-    would starve the API threads of the GIL (GET /api/state measured 5x slower)."""
+    """A paced loop runs real-time (SCHED_FIFO, as ros2_control's control thread does) or,
+    without the privilege, at a raised nice value, so it keeps its rate on a busy machine;
+    it sleeps between updates, so it takes a core only for an update's length. Unpaced
+    (speed max) it has no rate to keep and runs at normal priority: raised, it would take a
+    core from the web side and everyone else for as long as it runs (Linux; elsewhere the
+    loop runs at normal priority)."""
+    try:
+        if paced:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(PACED_RT_PRIORITY))  # 0: this thread
+            return
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    except (AttributeError, OSError) as e:
+        if paced:
+            log.info("control loop not real-time (%s): raised nice value instead", e)
     try:
         os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), PACED_NICE if paced else 0)
     except (AttributeError, OSError) as e:
