@@ -9,9 +9,10 @@ counter-clockwise).
 from __future__ import annotations
 
 import enum
+import math
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
 from controller import GAIT_NAMES
 from controller.layout import LEGS, MOTOR_NAMES
@@ -73,6 +74,23 @@ JsonNumber = BeforeValidator(_json_number)
 the schema loses them."""
 SInt = Annotated[int, JsonNumber]
 SBool = Annotated[bool, Field(strict=True)]
+
+
+def _finite(value: Any) -> Any:
+    """No Infinity or NaN anywhere inside (Python's JSON parser takes them, and 1e999)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ValueError("numbers must be finite (no Infinity, NaN or 1e999)")
+    if isinstance(value, dict):
+        for item in value.values():
+            _finite(item)
+    elif isinstance(value, list):
+        for item in value:
+            _finite(item)
+    return value
+
+
+JobSettings = Annotated[dict[str, Any], AfterValidator(_finite)]
+"""Settings of a job: checked field by field by the job's own module, finite here."""
 
 
 # --- requests --------------------------------------------------------------------------
@@ -145,10 +163,10 @@ class ExperimentCreate(BaseModel):
     name: ExperimentName
     trials: SInt = Field(default=3, ge=1, le=100)
     seed: SInt = Field(default=0, ge=0, le=2**31 - 1)
-    settings: dict[str, Any] = Field(default_factory=dict)
+    settings: JobSettings = Field(default_factory=dict)
 
     def all_settings(self) -> dict[str, Any]:
-        return {**self.settings, **(self.model_extra or {})}
+        return _finite({**self.settings, **(self.model_extra or {})})
 
 
 class RecordingCreate(Strict):
@@ -508,7 +526,7 @@ class CompensateCreate(Strict):
     seed: SInt = Field(default=0, ge=0, le=2**31 - 1)
     base_period: Annotated[Literal[4, 5, 6, 8, 9], JsonNumber] | None = None
     """The uncompensated gait period; None = the live master's."""
-    settings: dict[str, Any] = Field(default_factory=dict)
+    settings: JobSettings = Field(default_factory=dict)
     """TrialSettings fields of every trial (distance_m, settle_s, warmup_updates, ...), but not
     the ones the search sets (n_cpgs, periods, synchronized, damage)."""
     apply: SBool = False

@@ -234,3 +234,15 @@ def test_the_token_is_in_no_log_line_and_the_websocket_takes_it_as_a_subprotocol
         log = s.output()
     assert "WebSocket /ws?token=***" in log  # the connections were logged ...
     assert TOKEN not in log  # ... without the secret
+
+
+@pytest.mark.parametrize("path,body", [
+    ("/api/experiments", '{"name": "custom", "settings": {"settle_s": Infinity}}'),
+    ("/api/experiments", '{"name": "custom", "max_time_s": 1e999}'),
+    ("/api/experiments", '{"name": "fig10", "settings": {"sim": {"physics_dt_s": NaN}}}'),
+    ("/api/compensate", '{"damage": {"RF": "lifted"}, "base_period": 4, "settings": {"settle_s": -Infinity}}'),
+])
+def test_job_settings_must_be_finite(server, path, body):
+    r = httpx.post(server.url + path, content=body, timeout=10,
+                   headers={**server.headers, "Content-Type": "application/json"})
+    assert r.status_code == 422 and "finite" in r.text, r.text
