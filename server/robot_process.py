@@ -27,6 +27,7 @@ import logging
 import multiprocessing
 import os
 import queue
+import signal
 import sys
 import threading
 import time
@@ -302,6 +303,9 @@ class _Pipe:
 def _serve(settings: Settings, conn: Connection, log_level: int) -> None:
     """Main function of the robot process."""
     logging.basicConfig(level=log_level, format="%(asctime)s %(levelname)s %(name)s [robot]: %(message)s")
+    # Ctrl-C in a terminal reaches the whole process group: the server stops this process
+    # through the pipe, after the web side, and its pipe closing stops it if the server dies.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     sys.setswitchinterval(SWITCH_INTERVAL_S)
     _set_process_name(PROCESS_NAME)
     # Every thread of this process is on the control path: the pipe threads share the loop's
