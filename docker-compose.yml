@@ -47,6 +47,9 @@ services:
       - "--token=${HEXAPOD_TOKEN:?set HEXAPOD_TOKEN, the server binds 0.0.0.0 in the container}"
     devices:
       - "${HEXAPOD_DEVICE:-/dev/ttyUSB0}:/dev/ttyMBOARD"
+    # The control loop runs real-time (SCHED_FIFO) and the server at a raised priority
+    # where allowed (docs/real-robot.md, "Rates").
+    cap_add: [SYS_NICE]
     ports:
       - "127.0.0.1:8000:8000"
       - "127.0.0.1:8080:8080"
