@@ -71,3 +71,48 @@ def test_mboard_session_shows_sensors_holds_a_pause_and_watches_the_link(tmp_pat
     finally:
         server.kill()
         emulator.quit()
+
+
+def _send_large_body(port: int, megabytes: int) -> str:
+    """POST ``megabytes`` MB, chunked, as fast as the server takes them; its status line."""
+    import socket
+
+    with socket.create_connection(("127.0.0.1", port), timeout=10) as sock:
+        sock.sendall(b"POST /api/experiments HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n"
+                     b"Transfer-Encoding: chunked\r\n\r\n")
+        chunk = b"%x\r\n%s\r\n" % (1 << 20, b" " * (1 << 20))
+        try:
+            for _ in range(megabytes):
+                sock.sendall(chunk)
+        except OSError:
+            pass  # refused midway: the server closed the connection
+        try:
+            return sock.recv(4096).decode("latin-1").split("\r\n", 1)[0]
+        except OSError:
+            return "closed"
+
+
+def test_large_requests_do_not_stall_the_loop_on_the_real_robot(tmp_path):
+    """Three 50 MB bodies at once once stood the walking robot through the driver's watchdog."""
+    import concurrent.futures
+
+    link = tmp_path / "ttyAMOS"
+    emulator = EmulatorProcess("--link", str(link))
+    server = LiveServer(tmp_path, "--backend", "mboard", "--device", str(link))
+    try:
+        server.start()
+        with server.client() as api:
+            assert wait_for(lambda: api.get("/api/health").json()["connected"], 5.0)
+            assert api.post("/api/start").status_code == 200
+            before = api.get("/api/health").json()["link"]
+            overruns = api.get("/api/state").json()["loop"]["overruns"]
+            with concurrent.futures.ThreadPoolExecutor(3) as pool:
+                answers = list(pool.map(lambda _: _send_large_body(server.port, 50), range(3)))
+            assert all(" 413 " in a or a == "closed" for a in answers), answers
+            after = api.get("/api/health").json()["link"]
+            state = api.get("/api/state").json()
+        assert after["watchdog_stops"] == before["watchdog_stops"] == 0
+        assert state["running"] and state["connected"] and state["loop"]["overruns"] == overruns
+    finally:
+        server.kill()
+        emulator.quit()
