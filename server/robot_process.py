@@ -36,7 +36,7 @@ from multiprocessing.connection import Connection
 from typing import Any, Callable
 
 from server.schemas import SimConfig
-from server.session import PACED_NICE, CommandError, RobotSession, Snapshot
+from server.session import PACED_NICE, CommandError, RobotSession, Snapshot, Unavailable
 from server.settings import Settings
 
 log = logging.getLogger(__name__)
@@ -135,7 +135,7 @@ class RobotProcess:
         raises its CommandError, once an update that includes it has come back."""
         if not self.loop_alive:
             future: concurrent.futures.Future = concurrent.futures.Future()
-            future.set_exception(CommandError("the control loop has stopped"))
+            future.set_exception(Unavailable("the control loop has stopped"))
             return future
         return self._request("cmd", command)
 
@@ -184,7 +184,7 @@ class RobotProcess:
             self._send((kind, ident, *payload))
         except OSError:
             self._futures.pop(ident, None)
-            future.set_exception(CommandError("the control loop has stopped"))
+            future.set_exception(Unavailable("the control loop has stopped"))
         return future
 
     def _receive(self) -> None:
@@ -213,7 +213,7 @@ class RobotProcess:
         while self._futures:
             _, future = self._futures.popitem()
             if not future.done():
-                future.set_exception(CommandError("the control loop has stopped"))
+                future.set_exception(Unavailable("the control loop has stopped"))
 
 
 # --- the robot process --------------------------------------------------------------------

@@ -51,6 +51,12 @@ class Conflict(CommandError):
     status = 409
 
 
+class Unavailable(CommandError):
+    """No loop to run the command (it stopped, or its process died)."""
+
+    status = 503
+
+
 def open_robot(settings: Settings) -> Robot:
     """The backend named by the settings (the one place that picks one)."""
     if settings.backend == "sim":

@@ -7,6 +7,8 @@ The robot process never outlives the server."""
 
 from __future__ import annotations
 
+import os
+import signal
 from pathlib import Path
 
 import pytest
@@ -49,3 +51,14 @@ def robot_processes(server_pid: int) -> list[int]:
         except (OSError, ValueError):
             continue
     return found
+
+
+def test_a_dead_robot_process_is_reported_and_commands_are_refused(tmp_path):
+    with LiveServer(tmp_path) as server, server.client() as api:
+        (robot,) = robot_processes(server.process.pid)
+        os.kill(robot, signal.SIGKILL)
+        health = wait_for(lambda: api.get("/api/health").json(), lambda h: h["status"] == "degraded", 10)
+        assert health["reason"] == "the control loop has stopped"
+        refused = api.post("/api/start")
+        assert refused.status_code == 503 and "stopped" in refused.json()["detail"]
+        assert api.get("/api/state").status_code == 200  # the last state stays readable
