@@ -152,7 +152,7 @@ def test_scene_follows_the_robot_without_creating_nodes(tmp_path):
             scene.render(session.latest)
         assert set(scene.server.scene._handle_from_node_name) == nodes
         assert scene.trace.count > 2  # the robot walked and left a trace
-        np.testing.assert_allclose(scene.root.position, session.latest.pose[:3], atol=1e-6)
+        np.testing.assert_allclose(scene.robot.root.position, session.latest.pose[:3], atol=1e-6)
         colours = {leg: {tuple(int(c) for c in m.color) for m in meshes} for leg, meshes in scene._leg_meshes.items()}
         assert colours["RF"] == {rgb255(DAMAGE_RGB[LegDamage.CTR_LOCKED])}
         assert colours["LM"] == {rgb255(HEALTHY_RGB)}
