@@ -43,8 +43,8 @@ class ServoSpec:
     no_load_speed_rad_s: float = _p(6.16, "rad/s", "amosii.md §7 (0.17 s per 60°, the 2012 servos)")
     armature_kg_m2: float = _p(
         0.02, "kg·m²",
-        "calibrated: with it PyBullet's explicit servo damping is stable at a 2.5 ms step (5 ms blows up even "
-        "at 0.1) and converged; 0.1 moved the damaged walk with the step (docs/simulation.md, 'Convergence'); "
+        "calibrated: with it PyBullet's explicit servo damping is stable and converged at a 2 ms step (5 ms "
+        "blows up even at 0.1); 0.1 moved the damaged walk with the step (docs/simulation.md, 'Convergence'); "
         "inside the plausible 1e-3 – 1e-1 of physics.md §5")
     backlash_rad: float = _p(0.0, "rad", "not measured on AMOSII; 0 – 1° plausible (physics.md §5)")
 

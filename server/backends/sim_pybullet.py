@@ -67,9 +67,10 @@ class PyBulletRobot:
 
     name = "sim"
     engine = "pybullet"
-    #: The largest physics step at which the explicit servo is stable with the spec's
-    #: armature, and converged (docs/simulation.md, "Convergence").
-    DEFAULT_PHYSICS_DT_S = 0.0025
+    #: The largest physics step at which the walk is converged: 2.5 ms is stable and
+    #: converged but for Fig. 13 S2 (5/4/6), which moved 14 cm when the step halved; 5 ms
+    #: blows up (docs/simulation.md, "Convergence").
+    DEFAULT_PHYSICS_DT_S = 0.002
     #: Constraint solver iterations per step (contacts and joint limits only: the servos
     #: and the foot springs are forces, not constraints).
     DEFAULT_SOLVER_ITERATIONS = 20
