@@ -40,19 +40,10 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from controller.layout import LEGS, MOTOR_NAMES, N_MOTORS, standing_commands
-from server.backends.base import LegDamage, Observation
+from controller.layout import LEGS, MOTOR_NAMES, N_MOTORS
+from server.backends.base import Observation
 from server.backends.physical_spec import AMOSII, PhysicalSpec
-from server.backends.simulation import (
-    SETTLE_S,
-    Perturbation,
-    PerturbationSpec,
-    ServoTargets,
-    check_solver_iterations,
-    foot_sensor_values,
-    resolve_timing,
-    servo_arrays,
-)
+from server.backends.simulation import PerturbationSpec, SimulatedRobot, foot_sensor_values, servo_arrays
 
 URDF_PATH = Path(__file__).resolve().parents[2] / "urdf" / "amosii.urdf"
 #: Inertia of each foot's slide joint beyond the foot's mass (not its weight), kg. With the
@@ -125,7 +116,7 @@ def _build_spec(physics: PhysicalSpec, urdf_path: Path, physics_dt_s: float, ite
     return spec
 
 
-class MuJoCoRobot:
+class MuJoCoRobot(SimulatedRobot):
     """AMOSII in MuJoCo, implementing :class:`server.backends.base.Robot`.
 
     Keyword arguments (defaults in parentheses), as :class:`~server.backends.sim_pybullet.PyBulletRobot`:
@@ -140,7 +131,6 @@ class MuJoCoRobot:
     - ``perturbation`` (None): a :class:`PerturbationSpec` to draw one per seed, or None.
     """
 
-    name = "sim"
     engine = "mujoco"
     #: Physics step: the cheapest converged; 5 ms moves Fig. 13 S1 and the healthy P8 walk by
     #: 4 cm against 2.5 ms (docs/simulation.md, "Convergence").
@@ -148,8 +138,6 @@ class MuJoCoRobot:
     #: Newton iterations per step at most, MuJoCo's default: it stops at MuJoCo's tolerance,
     #: usually after 2–4. Capping it at 3 moved results by up to 42 cm (physics.md §2).
     DEFAULT_SOLVER_ITERATIONS = 100
-    #: Paused, the simulated world simply does not step: the posture holds by itself.
-    needs_stream = False
 
     def __init__(
         self,
@@ -162,54 +150,24 @@ class MuJoCoRobot:
         perturbation: PerturbationSpec | None = None,
         urdf_path: Path = URDF_PATH,
     ) -> None:
-        self.physics_dt_s, self.substeps = resolve_timing(control_dt_s, physics_dt_s, self.DEFAULT_PHYSICS_DT_S)
-        self.solver_iterations = check_solver_iterations(
-            self.DEFAULT_SOLVER_ITERATIONS if solver_iterations is None else solver_iterations)
-        self.control_dt_s = float(control_dt_s)
-        self.physics = physics
-        self.perturbation_spec = perturbation
-        self.perturbation = Perturbation()
+        super().__init__(control_dt_s=control_dt_s, physics_dt_s=physics_dt_s, solver_iterations=solver_iterations,
+                         physics=physics, perturbation=perturbation)
         self.urdf_path = Path(urdf_path)
-        self._servo = servo_arrays(physics)
-        self._servos = ServoTargets()
         self.model = _build_spec(physics, self.urdf_path, self.physics_dt_s, self.solver_iterations).compile()
         self.data = mujoco.MjData(self.model)
         self._index_model()
         self.reset(seed)
 
     # --- Robot protocol -------------------------------------------------------------
-    def reset(self, seed: int | None = None) -> Observation:
-        """Back to the origin with this seed's perturbation, standing; let it settle (§7 posture)."""
-        if seed is not None:
-            self.seed = int(seed)
-        self.perturbation = Perturbation.draw(self.perturbation_spec, self.seed)
+    def _restart(self) -> None:
+        """Back to the origin with this seed's perturbation, standing (§7 posture)."""
         m, d = self.model, self.data
         m.geom_friction[:, 0] = self.physics.contact.friction * self.perturbation.friction_scale
         mujoco.mj_resetData(m, d)
-        self._servos.offsets = self.perturbation.offsets
         d.qpos[self._qpos] = self._servos.stance_rad
         yaw = self.perturbation.yaw_rad
         d.qpos[0:7] = (0.0, 0.0, 0.5, math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
         self._place_on_ground()
-        self.t = 0.0
-        for _ in range(int(round(SETTLE_S / self.control_dt_s))):
-            self._step(standing_commands())
-        self.t = 0.0
-        return self._observe()
-
-    def apply(self, commands: np.ndarray) -> Observation:
-        """One controller update: servo targets from ``commands`` (clipped, NaN → 0)."""
-        self._step(commands)
-        self.t += self.control_dt_s
-        return self._observe()
-
-    def set_damage(self, leg: str, mode: LegDamage | str | None) -> None:
-        """Break a leg (``ctr_locked``, ``lifted``, ``unpowered``) or repair it (None), live."""
-        self._servos.set_damage(leg, mode)
-
-    @property
-    def damage(self) -> dict[str, LegDamage]:
-        return dict(self._servos.damage)
 
     def close(self) -> None:
         """Nothing to release (the model lives in this process); kept for the protocol."""
@@ -300,14 +258,3 @@ class MuJoCoRobot:
             pose=self.pose(),
             sensors={"BJ_rad": float(q[18])},
         )
-
-    @property
-    def joint_targets(self) -> np.ndarray:
-        """The 19 servo targets of the last update, rad (after damage and offsets)."""
-        return self._servos.targets.copy()
-
-    def __enter__(self) -> "MuJoCoRobot":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()

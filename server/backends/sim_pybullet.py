@@ -29,19 +29,10 @@ from pathlib import Path
 import numpy as np
 import pybullet
 
-from controller.layout import LEGS, MOTOR_NAMES, N_MOTORS, standing_commands
-from server.backends.base import LegDamage, Observation
+from controller.layout import LEGS, MOTOR_NAMES, N_MOTORS
+from server.backends.base import Observation
 from server.backends.physical_spec import AMOSII, PhysicalSpec
-from server.backends.simulation import (
-    SETTLE_S,
-    Perturbation,
-    PerturbationSpec,
-    ServoTargets,
-    check_solver_iterations,
-    foot_sensor_values,
-    resolve_timing,
-    servo_arrays,
-)
+from server.backends.simulation import PerturbationSpec, SimulatedRobot, foot_sensor_values
 
 URDF_PATH = Path(__file__).resolve().parents[2] / "urdf" / "amosii.urdf"
 #: Joint axis in the child link's frame, as generated (urdf/generate.py): TC about z,
@@ -49,7 +40,7 @@ URDF_PATH = Path(__file__).resolve().parents[2] / "urdf" / "amosii.urdf"
 _AXIS_BY_PREFIX = {"T": 2, "C": 0, "F": 0, "B": 1}
 
 
-class PyBulletRobot:
+class PyBulletRobot(SimulatedRobot):
     """AMOSII in PyBullet, implementing :class:`server.backends.base.Robot`.
 
     Keyword arguments (defaults in parentheses):
@@ -65,7 +56,6 @@ class PyBulletRobot:
     - ``gui`` (False): open the PyBullet GUI instead of DIRECT.
     """
 
-    name = "sim"
     engine = "pybullet"
     #: The largest physics step at which the walk is converged: 2.5 ms is stable and
     #: converged but for Fig. 13 S2 (5/4/6), which moved 14 cm when the step halved; 5 ms
@@ -76,8 +66,6 @@ class PyBulletRobot:
     DEFAULT_SOLVER_ITERATIONS = 20
     #: Parts of the physical spec this engine cannot model (it refuses them when set).
     UNMODELLED_PHYSICS = ("servo.backlash_rad",)
-    #: Paused, the simulated world simply does not step: the posture holds by itself.
-    needs_stream = False
 
     def __init__(
         self,
@@ -91,29 +79,17 @@ class PyBulletRobot:
         gui: bool = False,
         urdf_path: Path = URDF_PATH,
     ) -> None:
-        self.physics_dt_s, self.substeps = resolve_timing(control_dt_s, physics_dt_s, self.DEFAULT_PHYSICS_DT_S)
-        self.solver_iterations = check_solver_iterations(
-            self.DEFAULT_SOLVER_ITERATIONS if solver_iterations is None else solver_iterations)
-        if physics.servo.backlash_rad:
-            raise ValueError("physics: servo.backlash_rad is not modelled by the pybullet engine (use engine mujoco)")
-        self.control_dt_s = float(control_dt_s)
-        self.physics = physics
-        self.perturbation_spec = perturbation
-        self.perturbation = Perturbation()
+        super().__init__(control_dt_s=control_dt_s, physics_dt_s=physics_dt_s, solver_iterations=solver_iterations,
+                         physics=physics, perturbation=perturbation)
         self.urdf_path = Path(urdf_path)
-        self._servo = servo_arrays(physics)
-        self._servos = ServoTargets()
         self._client = pybullet.connect(pybullet.GUI if gui else pybullet.DIRECT)
         if pybullet.loadPlugin("pdControlPlugin", physicsClientId=self._client) < 0:
             raise RuntimeError("PyBullet's pdControlPlugin is missing: the servo model needs it")
         self.reset(seed)
 
     # --- Robot protocol -------------------------------------------------------------
-    def reset(self, seed: int | None = None) -> Observation:
-        """Rebuild the world, stand the robot at the origin and let it settle (§7 posture)."""
-        if seed is not None:
-            self.seed = int(seed)
-        self.perturbation = Perturbation.draw(self.perturbation_spec, self.seed)
+    def _restart(self) -> None:
+        """Rebuild the world and stand the robot at the origin (§7 posture)."""
         c = self._client
         pybullet.resetSimulation(physicsClientId=c)
         pybullet.setGravity(0, 0, -self.physics.gravity_m_s2, physicsClientId=c)
@@ -136,32 +112,12 @@ class PyBulletRobot:
         pybullet.changeDynamics(self._plane, -1, lateralFriction=1.0, physicsClientId=c)
         for link in range(-1, pybullet.getNumJoints(self._robot, physicsClientId=c)):
             # PyBullet multiplies the two frictions: the floor is 1, so this is the coefficient.
-            # No friction anchors: their position springs (ERP per step) made the damaged walk
+            # No friction anchors: their per-step position springs made the damaged walk
             # depend on the physics step (docs/simulation.md, "Convergence").
             pybullet.changeDynamics(self._robot, link, lateralFriction=friction, physicsClientId=c)
-        self._servos.offsets = self.perturbation.offsets
         for j, q in zip(self._joint_ids, self._servos.stance_rad):
             pybullet.resetJointState(self._robot, j, float(q), physicsClientId=c)
         self._place_on_ground()
-        self.t = 0.0
-        for _ in range(int(round(SETTLE_S / self.control_dt_s))):
-            self._step(standing_commands())
-        self.t = 0.0
-        return self._observe()
-
-    def apply(self, commands: np.ndarray) -> Observation:
-        """One controller update: servo targets from ``commands`` (clipped, NaN → 0)."""
-        self._step(commands)
-        self.t += self.control_dt_s
-        return self._observe()
-
-    def set_damage(self, leg: str, mode: LegDamage | str | None) -> None:
-        """Break a leg (``ctr_locked``, ``lifted``, ``unpowered``) or repair it (None), live."""
-        self._servos.set_damage(leg, mode)
-
-    @property
-    def damage(self) -> dict[str, LegDamage]:
-        return dict(self._servos.damage)
 
     def close(self) -> None:
         if self._client is not None and pybullet.isConnected(self._client):
@@ -283,14 +239,3 @@ class PyBulletRobot:
     def physics_client(self) -> int:
         """The PyBullet client id (for benchmarks and debugging views)."""
         return self._client
-
-    @property
-    def joint_targets(self) -> np.ndarray:
-        """The 19 servo targets of the last update, rad (after damage and offsets)."""
-        return self._servos.targets.copy()
-
-    def __enter__(self) -> "PyBulletRobot":
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()

@@ -149,6 +149,88 @@ def foot_sensor_values(forces_n: np.ndarray, mass_kg: float, gravity_m_s2: float
     return np.clip(forces_n / (mass_kg * gravity_m_s2 / 6.0), 0.0, 1.0)
 
 
+class SimulatedRobot:
+    """What every engine's robot shares: the :class:`server.backends.base.Robot` protocol
+    around an engine's physics, the settle after a reset, the servo targets and damage.
+
+    A subclass names its ``engine`` and default numerics (``DEFAULT_PHYSICS_DT_S``,
+    ``DEFAULT_SOLVER_ITERATIONS``, the cheapest converged), lists what of the spec it cannot
+    model (``UNMODELLED_PHYSICS``, refused when set), builds its world in ``__init__`` after
+    this one's, then calls :meth:`reset`; it implements ``_restart`` (the world back to the
+    standing posture with ``self.perturbation``), ``_step(commands)``, ``_observe()``,
+    ``close()``, ``pose()``, ``foot_compression_m()`` and ``joint_velocities()``.
+    """
+
+    name = "sim"
+    engine: str
+    DEFAULT_PHYSICS_DT_S: float
+    DEFAULT_SOLVER_ITERATIONS: int
+    UNMODELLED_PHYSICS: tuple[str, ...] = ()
+    #: Paused, the simulated world simply does not step: the posture holds by itself.
+    needs_stream = False
+
+    def __init__(
+        self,
+        *,
+        control_dt_s: float = 0.05,
+        physics_dt_s: float | None = None,
+        solver_iterations: int | None = None,
+        physics: PhysicalSpec = AMOSII,
+        perturbation: PerturbationSpec | None = None,
+    ) -> None:
+        self.physics_dt_s, self.substeps = resolve_timing(control_dt_s, physics_dt_s, self.DEFAULT_PHYSICS_DT_S)
+        self.solver_iterations = check_solver_iterations(
+            self.DEFAULT_SOLVER_ITERATIONS if solver_iterations is None else solver_iterations)
+        values = physics.to_dict()
+        for name in self.UNMODELLED_PHYSICS:
+            if values[name]:
+                raise ValueError(f"physics: {name} is not modelled by the {self.engine} engine")
+        self.control_dt_s = float(control_dt_s)
+        self.physics = physics
+        self.perturbation_spec = perturbation
+        self.perturbation = Perturbation()
+        self._servo = servo_arrays(physics)
+        self._servos = ServoTargets()
+
+    def reset(self, seed: int | None = None):
+        """Back to the origin, standing, with this seed's perturbation; let it settle."""
+        if seed is not None:
+            self.seed = int(seed)
+        self.perturbation = Perturbation.draw(self.perturbation_spec, self.seed)
+        self._servos.offsets = self.perturbation.offsets
+        self._restart()
+        self.t = 0.0
+        for _ in range(int(round(SETTLE_S / self.control_dt_s))):
+            self._step(standing_commands())
+        self.t = 0.0
+        return self._observe()
+
+    def apply(self, commands: np.ndarray):
+        """One controller update: servo targets from ``commands`` (clipped, NaN → 0)."""
+        self._step(commands)
+        self.t += self.control_dt_s
+        return self._observe()
+
+    def set_damage(self, leg: str, mode: LegDamage | str | None) -> None:
+        """Break a leg (``ctr_locked``, ``lifted``, ``unpowered``) or repair it (None), live."""
+        self._servos.set_damage(leg, mode)
+
+    @property
+    def damage(self) -> dict[str, LegDamage]:
+        return dict(self._servos.damage)
+
+    @property
+    def joint_targets(self) -> np.ndarray:
+        """The 19 servo targets of the last update, rad (after damage and offsets)."""
+        return self._servos.targets.copy()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
 def engine_class(engine: str) -> type:
     """The robot class of the named engine (the one place that picks an engine)."""
     if engine == "pybullet":
@@ -175,6 +257,7 @@ def default_numerics(engine: str) -> dict[str, float | int]:
 
 __all__ = [
     "AMOSII", "ENGINES", "LIFTED_POSE_RAD", "SETTLE_S", "Perturbation", "PerturbationSpec", "PhysicalSpec",
+    "SimulatedRobot",
     "ServoTargets", "check_solver_iterations", "resolve_timing", "default_numerics", "engine_class", "foot_sensor_values", "open_sim_robot",
     "servo_arrays",
 ]
