@@ -8,9 +8,10 @@ Left out, each for a stated reason:
 
 - ``use_after_free``: ``DELETE`` on a recording or a job *ends* it and keeps its record
   (what it recorded stays downloadable, docs/api.md), so it is still there afterwards.
-- ``positive_data_acceptance`` on ``POST /api/experiments``: its extra top-level fields are
-  experiment settings, valid only for the experiment named (server.experiments checks them);
-  the schema cannot say which.
+- ``positive_data_acceptance`` on ``POST /api/experiments`` and ``POST /api/compensate``:
+  their settings are trial settings (engine, numerics, physics overrides, …), checked by
+  server.experiments field by field and valid only in combination (an experiment named, a
+  physical spec that stays positive); the schema cannot say which.
 """
 
 from __future__ import annotations
@@ -50,7 +51,7 @@ schema = schemathesis.pytest.from_fixture("api_schema")
 @settings(max_examples=12, deadline=None, suppress_health_check=list(HealthCheck))
 def test_every_check_holds(case, server):
     excluded = [use_after_free]
-    if (case.method, case.path) == ("POST", "/api/experiments"):
+    if (case.method, case.path) in {("POST", "/api/experiments"), ("POST", "/api/compensate")}:
         excluded.append(positive_data_acceptance)
     case.call_and_validate(base_url=server.url, timeout=10, headers=server.headers, checks=ALL_CHECKS,
                            excluded_checks=excluded)

@@ -15,6 +15,7 @@ import pytest
 import yourdfpy
 
 from controller.layout import LEGS, MOTOR_NAMES, leg_joint_names
+from server.backends.physical_spec import AMOSII
 
 ROOT = Path(__file__).resolve().parents[1]
 URDF = ROOT / "urdf" / "amosii.urdf"
@@ -41,15 +42,18 @@ def test_committed_urdf_is_the_generators_output():
     assert URDF.read_text() == generate.build_urdf()
 
 
-def test_actuated_joints_are_the_motors(model, bullet):
-    assert set(model.actuated_joint_names) == set(MOTOR_NAMES)
+def test_the_joints_are_the_motors_and_the_foot_springs(model, bullet):
+    feet = {f"foot_joint_{leg}" for leg in LEGS}
+    assert set(model.actuated_joint_names) == set(MOTOR_NAMES) | feet
     client, body = bullet
-    revolute = {
-        pybullet.getJointInfo(body, j, physicsClientId=client)[1].decode()
+    kinds = {
+        pybullet.getJointInfo(body, j, physicsClientId=client)[1].decode(): pybullet.getJointInfo(body, j, physicsClientId=client)
         for j in range(pybullet.getNumJoints(body, physicsClientId=client))
-        if pybullet.getJointInfo(body, j, physicsClientId=client)[2] == pybullet.JOINT_REVOLUTE
     }
-    assert revolute == set(MOTOR_NAMES)
+    assert {n for n, info in kinds.items() if info[2] == pybullet.JOINT_REVOLUTE} == set(MOTOR_NAMES)
+    assert {n for n, info in kinds.items() if info[2] == pybullet.JOINT_PRISMATIC} == feet
+    for name in feet:  # from extended (0) to compressed by the spring's travel
+        assert kinds[name][8:10] == pytest.approx((0.0, AMOSII.foot.travel_m))
 
 
 # Joint limits (deg), torque (N·m) and speed (rad/s) as amosii.md §7 states them.
