@@ -101,7 +101,6 @@ class ServoTargets:
         self.stance_rad = commands_to_joint_angles(standing_commands())
         self.offsets = np.zeros(N_MOTORS)
         self.targets = self.stance_rad.copy()
-        self.powered = np.ones(N_MOTORS, dtype=bool)
 
     def set_damage(self, leg: str, mode: LegDamage | str | None) -> None:
         if leg not in LEGS:
@@ -127,7 +126,7 @@ class ServoTargets:
                 targets[[tc, ctr, fti]] = LIFTED_POSE_RAD
             else:
                 powered[[tc, ctr, fti]] = False
-        self.targets, self.powered = targets, powered
+        self.targets = targets
         return targets, powered
 
 
