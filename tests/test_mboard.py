@@ -608,3 +608,35 @@ def test_emulator_cli_over_tcp_obeys_its_stdin_commands():
     finally:
         robot.close()
         emulator.quit()
+
+
+def test_the_dashboard_says_the_link_was_lost_until_someone_starts_again(tmp_path, browser):
+    """Unplugged, the header says the robot does not respond; plugged back, that the lost
+    link paused it until Start; started, neither (docs/real-robot.md, link loss)."""
+    link = tmp_path / "ttyAMOS"
+    emulator = EmulatorProcess("--link", str(link))
+    server = LiveServer(tmp_path, "--backend", "mboard", "--device", str(link), "--no-viser")
+    page = browser.new_page()
+    label = page.locator("#connection .label")
+    try:
+        server.start()
+        with server.client() as api:
+            assert wait_for(lambda: api.get("/api/health").json()["connected"], 5.0)
+            page.goto(server.url)
+            page.wait_for_function("document.querySelector('#connection .label').textContent.startsWith('live · mboard')")
+            assert api.post("/api/start").status_code == 200
+            emulator.pull_cable()
+            page.wait_for_function("document.querySelector('#connection .label').textContent.includes('robot not responding')",
+                                   timeout=10_000)
+            emulator = EmulatorProcess("--link", str(link))  # plugged back in
+            page.wait_for_function("document.querySelector('#connection .label').textContent.includes('link was lost')",
+                                   timeout=10_000)
+            assert page.locator("#connection").get_attribute("data-robot") == "latched"
+            assert api.post("/api/start").status_code == 200
+            page.wait_for_function("!document.querySelector('#connection .label').textContent.includes('link')",
+                                   timeout=10_000)
+            assert label.text_content() == "live · mboard"
+    finally:
+        page.close()
+        server.stop()
+        emulator.quit()

@@ -85,9 +85,13 @@ function showConnection() {
   // The simulator names its physics engine: the same walk differs between engines.
   const sim = app.config?.sim;
   const backend = !app.config ? "" : sim ? ` · ${app.config.backend} (${sim.engine})` : ` · ${app.config.backend}`;
-  const lost = !!app.frame && app.frame.connected === false;
-  const robot = lost ? " · robot not responding" : "";
-  el.dataset.robot = lost ? "lost" : "ok";
+  // The live robot's link, not a replayed one's: a lost link latches a pause on the server
+  // until someone starts the robot again (docs/real-robot.md), so that is said until then.
+  const live = app.liveFrame;
+  const lost = !!live && live.connected === false;
+  const latched = !!live && !lost && live.link_lost;
+  const robot = lost ? " · robot not responding" : latched ? " · link was lost: paused until Start" : "";
+  el.dataset.robot = lost ? "lost" : latched ? "latched" : "ok";
   el.querySelector(".label").textContent = {
     connecting: "connecting…",
     connected: `live${backend}${robot}`,
@@ -132,7 +136,7 @@ function onFrame(frame) {
   app.liveFrame = frame;
   liveHistory.push(frame);
   if (!app.replay.active) app.frame = frame;
-  if (previous && previous.connected !== frame.connected) showConnection();
+  if (previous && (previous.connected !== frame.connected || previous.link_lost !== frame.link_lost)) showConnection();
   if (!drawQueued) {
     drawQueued = true;
     requestAnimationFrame(() => {
