@@ -33,6 +33,8 @@ SHORT = {"distance_m": 0.3, "max_time_s": 8.0, "settle_s": 1.0}
         ({"physics": {"servo.torque": 2.9}}, "servo.torque"),
         ({"physics": [1]}, "physics"),
         ({"engine": "ode"}, "engine"),
+        ({"path_every": 0}, "path_every"),
+        ({"settle_s": float("inf")}, "settle_s"),
         ({"colour": "red"}, "unknown"),
     ],
 )

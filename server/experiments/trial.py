@@ -71,7 +71,10 @@ class TrialSettings:
             _check(isinstance(value, (int, float)) and math.isfinite(value) and value > 0, name, "must be a positive number")
         _check(self.drive in DRIVES, "drive", f"must be one of {', '.join(DRIVES)}")
         _check(isinstance(self.warmup_updates, int) and self.warmup_updates >= 0, "warmup_updates", "must be >= 0")
-        _check(isinstance(self.settle_s, (int, float)) and self.settle_s >= 0, "settle_s", "must be >= 0")
+        _check(isinstance(self.settle_s, (int, float)) and not isinstance(self.settle_s, bool)
+               and math.isfinite(self.settle_s) and self.settle_s >= 0, "settle_s", "must be a finite number >= 0")
+        _check(isinstance(self.path_every, int) and not isinstance(self.path_every, bool) and self.path_every >= 1,
+               "path_every", "must be a whole number >= 1")
         _check(self.tau_l is None or (isinstance(self.tau_l, int) and self.tau_l >= 0), "tau_l", "must be null or an integer >= 0")
         for key, value in self.sim:
             _check(key in SIM_OPTIONS, "sim", f"unknown option {key!r} (options: {', '.join(SIM_OPTIONS)})")
