@@ -35,6 +35,11 @@ SHORT = {"distance_m": 0.3, "max_time_s": 8.0, "settle_s": 1.0}
         ({"engine": "ode"}, "engine"),
         ({"path_every": 0}, "path_every"),
         ({"settle_s": float("inf")}, "settle_s"),
+        ({"tau_l": 10**12}, "tau_l"),
+        ({"warmup_updates": 10**12}, "warmup_updates"),
+        ({"max_time_s": 1e308}, "max_time_s"),
+        ({"sim": {"control_dt_s": 1e-12}}, "control_dt_s"),
+        ({"sim": {"physics_dt_s": 0.03}}, "physics_dt_s"),
         ({"colour": "red"}, "unknown"),
     ],
 )

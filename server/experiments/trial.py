@@ -17,13 +17,26 @@ from controller import DRIVES, LEGS, LocomotionController
 from controller.cpg import validate_period
 from server.backends.base import LegDamage
 from server.backends.physical_spec import AMOSII
-from server.backends.simulation import ENGINES, PerturbationSpec, open_sim_robot
+from server.backends.simulation import ENGINES, PerturbationSpec, open_sim_robot, resolve_timing
 from server.trajectory import Odometry
 from server.warmup import WARMUP_UPDATES, warm_up
 
 #: Numerics of the simulated robot a trial may override (the physics itself: ``physics``).
 SIM_OPTIONS = ("control_dt_s", "physics_dt_s", "solver_iterations")
-INTEGER_SIM_OPTIONS = ("solver_iterations",)
+#: The range of every numeric setting (docs/api.md, "Trial settings"): wide enough for any
+#: real experiment, narrow enough that every trial ends in bounded time and memory.
+RANGES: dict[str, tuple[float, float]] = {
+    "distance_m": (0.001, 100.0),
+    "max_time_s": (0.1, 3600.0),
+    "warmup_updates": (0, 100_000),
+    "settle_s": (0.0, 60.0),
+    "tau_l": (0, 1000),
+    "path_every": (1, 10_000),
+    "control_dt_s": (0.001, 1.0),
+    "physics_dt_s": (0.0001, 0.05),
+    "solver_iterations": (1, 10_000),
+}
+WHOLE_NUMBERS = ("warmup_updates", "tau_l", "path_every", "solver_iterations")
 
 
 @dataclass(frozen=True)
@@ -66,22 +79,26 @@ class TrialSettings:
         for leg, mode in self.damage:
             _check(leg in LEGS, "damage", f"unknown leg {leg!r} (legs: {', '.join(LEGS)})")
             _check(mode in {m.value for m in LegDamage}, "damage", f"unknown mode {mode!r} for {leg}")
-        for name in ("distance_m", "max_time_s"):
-            value = getattr(self, name)
-            _check(isinstance(value, (int, float)) and math.isfinite(value) and value > 0, name, "must be a positive number")
         _check(self.drive in DRIVES, "drive", f"must be one of {', '.join(DRIVES)}")
-        _check(isinstance(self.warmup_updates, int) and self.warmup_updates >= 0, "warmup_updates", "must be >= 0")
-        _check(isinstance(self.settle_s, (int, float)) and not isinstance(self.settle_s, bool)
-               and math.isfinite(self.settle_s) and self.settle_s >= 0, "settle_s", "must be a finite number >= 0")
-        _check(isinstance(self.path_every, int) and not isinstance(self.path_every, bool) and self.path_every >= 1,
-               "path_every", "must be a whole number >= 1")
-        _check(self.tau_l is None or (isinstance(self.tau_l, int) and self.tau_l >= 0), "tau_l", "must be null or an integer >= 0")
+        numbers = {name: getattr(self, name) for name in RANGES if name in self.__dataclass_fields__}
         for key, value in self.sim:
             _check(key in SIM_OPTIONS, "sim", f"unknown option {key!r} (options: {', '.join(SIM_OPTIONS)})")
-            whole = key in INTEGER_SIM_OPTIONS
+            numbers[key] = value
+        for name, value in numbers.items():
+            if name == "tau_l" and value is None:
+                continue
+            lo, hi = RANGES[name]
+            whole = name in WHOLE_NUMBERS
+            label = name if name in self.__dataclass_fields__ else f"sim: {name}"
             _check(isinstance(value, int if whole else (int, float)) and not isinstance(value, bool)
-                   and math.isfinite(value) and value > 0,
-                   "sim", f"{key} must be a positive {'whole ' if whole else ''}number")
+                   and math.isfinite(value) and lo <= value <= hi,
+                   label, f"must be a {'whole ' if whole else ''}number from {lo:g} to {hi:g}, got {value!r}")
+        sim = dict(self.sim)
+        if "physics_dt_s" in sim:
+            try:
+                resolve_timing(sim.get("control_dt_s", 0.05), sim["physics_dt_s"], sim["physics_dt_s"])
+            except ValueError as exc:
+                raise ValueError(f"sim: {exc}") from None
         _check(self.engine in ENGINES, "engine", f"must be one of {', '.join(ENGINES)}")
         self.physical_spec()  # ValueError naming the physics field
 
