@@ -325,6 +325,9 @@ class RobotSession:
             if synchronized is not None:
                 self.ctrl.set_synchronized(cpg_id, synchronized)
                 done.append("synchronized" if synchronized else "desynchronized")
+            if set_period and cpg_id > 0 and self.ctrl.modules[cpg_id].synchronized:
+                # A synchronized client follows the master (amosii.md §5): say so, not silently.
+                done.append("applies when desynchronized")
             return f"CPG {cpg_id}: " + ", ".join(done)
 
         return run

@@ -58,6 +58,9 @@ def test_cpg_period_and_synchronisation_change_live(client):
     assert (cpg["period"], cpg["synchronized"], cpg["effective_period"]) == (5, False, 5)
     r = client.patch("/api/cpgs/2", json={"period": None})
     assert r.status_code == 200 and state(client)["cpgs"][2]["period"] is None  # chaos
+    # A synchronized client follows the master: the reply says when its own period counts.
+    assert r.json()["detail"] == "CPG 2: period chaos, applies when desynchronized"
+    assert client.patch("/api/cpgs/1", json={"period": 6}).json()["detail"] == "CPG 1: period 6"  # desynchronized
     assert client.patch("/api/cpgs/2", json={"synchronized": True}).status_code == 200
     assert state(client)["cpgs"][2]["effective_period"] == state(client)["cpgs"][0]["period"]
 
