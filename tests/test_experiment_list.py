@@ -38,11 +38,14 @@ def test_the_list_is_paged_and_can_leave_results_out_and_the_cap_holds(tmp_path)
 
 def test_a_failed_job_says_why_in_one_line_and_the_traceback_goes_to_the_log(tmp_path):
     with LiveServer(tmp_path) as server, server.client() as api:
-        # A setting the experiment module lets through and then divides by.
-        job_id = api.post("/api/experiments", json={**TINY, "settings": {**TINY["settings"], "path_every": 0}}).json()["id"]
+        # A physical model the settings accept and the engine refuses when the trial opens it
+        # (PyBullet does not model backlash).
+        bad = {**TINY, "settings": {**TINY["settings"], "physics": {"servo.backlash_rad": 0.01}}}
+        job_id = api.post("/api/experiments", json=bad).json()["id"]
         job = wait_for(lambda: api.get(f"/api/experiments/{job_id}").json(), lambda j: j["status"] == "failed", 90)
         assert job["status"] == "failed"
-        assert job["error"].startswith("ZeroDivisionError") and "\n" not in job["error"] and "/" not in job["error"]
+        assert job["error"].startswith("ValueError") and "backlash" in job["error"]
+        assert "\n" not in job["error"] and "/" not in job["error"]
         assert "Traceback" in server.output()
 
 
