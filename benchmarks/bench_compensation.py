@@ -2,7 +2,7 @@
 single-leg damage of each leg, the lateral deviation at 2 m uncompensated, with the paper's
 manual periods, found by each optimizer, and healthy; trials used and wall time.
 
-Run: python benchmarks/bench_compensation.py [--cases fig12,fig13,RF,...] [--out docs/compensation.md]
+Run: python benchmarks/bench_compensation.py [--cases fig12,fig13,RF,...] [--engine pybullet] [--out FILE]
 Prints a markdown table (and writes it with --out).
 """
 
@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from controller import LEGS
 from server.compensation import compensate
+from server.backends.simulation import ENGINES
 from server.compensation.space import Candidate
 from server.experiments import TrialSettings, run_trial
 
@@ -38,6 +40,7 @@ def main() -> None:
     parser.add_argument("--runs", default=",".join(m for _, _, m in RUNS), help="exhaustive,sa,tpe")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--engine", choices=ENGINES, default=ENGINES[0])
     parser.add_argument("--out", default=None)
     args = parser.parse_args()
     runs = [r for r in RUNS if r[2] in args.runs.split(",")]
@@ -47,18 +50,21 @@ def main() -> None:
     ]
     for case in args.cases.split(","):
         damage, period, manual = CASES[case]
-        healthy = run_trial(TrialSettings(periods=(period,) * 3), args.seed)
+        base = TrialSettings(engine=args.engine)
+        healthy = run_trial(replace(base, periods=(period,) * 3), args.seed)
         cells = [case, str(period), deviation_cm(healthy)]
         found = []
         for name, n_cpgs, method in runs:
             t0 = time.perf_counter()
-            result = compensate(damage, n_cpgs=n_cpgs, method=method, base_period=period, seed=args.seed, workers=args.workers)
+            result = compensate(damage, n_cpgs=n_cpgs, method=method, base_period=period, seed=args.seed,
+                                workers=args.workers, base=base)
             found.append(result)
             print(f"{case} {name}: {result.best.label()} {deviation_cm(result.after)} cm, {result.search.evaluations} trials, {time.perf_counter() - t0:.0f} s", flush=True)
         cells.append(deviation_cm(found[0].before) if found else "")
         if manual:
             c = Candidate.from_setting(*manual)
-            walk = run_trial(TrialSettings(periods=c.periods, synchronized=c.synchronized[1:], damage=tuple(sorted(damage.items()))), args.seed)
+            walk = run_trial(replace(base, periods=c.periods, synchronized=c.synchronized[1:],
+                                     damage=tuple(sorted(damage.items()))), args.seed)
             cells.append(f"{c.label()}: {deviation_cm(walk)}")
         else:
             cells.append("–")
@@ -67,7 +73,7 @@ def main() -> None:
         lines.append("| " + " | ".join(cells) + " |")
         print(lines[-1], flush=True)
     table = "\n".join(lines)
-    print("\nLateral deviation at 2 m, cm (absolute), seed", args.seed)
+    print(f"\nLateral deviation at 2 m, cm (absolute), seed {args.seed}, engine {args.engine}")
     print(table)
     if args.out:
         Path(args.out).write_text(table + "\n")

@@ -1,15 +1,18 @@
-"""Real-time factor of every physics engine side by side, in one run (docs/simulation.md,
-"Speed"). One process, one core, each engine at its default (converged) numerics.
+"""Real-time factor of every physics engine side by side, and what costs what, in one run
+(docs/simulation.md, "Speed"). One process, one core, each engine at its default
+(converged) numerics unless ``--physics-dt`` / ``--solver-iterations`` say otherwise.
 
 For each engine of ``server.backends.simulation.ENGINES``, on the same walking tripod:
 controller + backend (``LocomotionController.step`` + ``apply``), the backend alone (servo
-targets, physics, observation) and bare physics stepping of the same model after the walk
-(the engine's own step call only, the servos holding their last targets: the robot stands,
-which for MuJoCo costs less than half of walking per step). Simulated seconds per
-wall second; each figure the best of ``--repeats`` rounds, the engines taking turns within a
-round, since a shared machine only ever slows a run down and slows both alike.
+targets, physics, observation), bare physics stepping of the same model after the walk (the
+engine's own step call only, the servos holding their last targets: the robot stands, which
+for MuJoCo costs less than half of walking per step) and the same with one solver
+iteration (what the constraint solver costs); then the controller alone. Simulated seconds per wall second; each figure the best of
+``--repeats`` rounds, the engines taking turns within a round, since a shared machine only
+ever slows a run down and slows both alike.
 
     python benchmarks/bench_engines.py [--seconds 20] [--repeats 3] [--engine mujoco ...]
+        [--physics-dt 0.002] [--solver-iterations 20]
 """
 
 from __future__ import annotations
@@ -21,15 +24,18 @@ from controller import LocomotionController
 from server.backends.simulation import ENGINES, open_sim_robot
 
 
-def bare_stepper(robot):
-    """A function stepping ``robot``'s physics n times with nothing else (engine specific)."""
+def bare_stepper(robot, iterations: int):
+    """A function stepping ``robot``'s physics n times with nothing else, its solver set to
+    ``iterations`` (engine specific; the robot's own setting is restored by its reset)."""
     if robot.engine == "pybullet":
         import pybullet
 
         client = robot.physics_client
+        pybullet.setPhysicsEngineParameter(numSolverIterations=iterations, physicsClientId=client)
         return lambda n: [pybullet.stepSimulation(physicsClientId=client) for _ in range(n)]
     import mujoco
 
+    robot.model.opt.iterations = iterations
     return lambda n: mujoco.mj_step(robot.model, robot.data, nstep=n)
 
 
@@ -38,16 +44,20 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=20.0, help="simulated seconds per measurement")
     parser.add_argument("--repeats", type=int, default=3, help="rounds; the fastest of each counts")
     parser.add_argument("--engine", action="append", choices=ENGINES, help="engines to run (default: all)")
+    parser.add_argument("--physics-dt", type=float, default=None, help="physics step, s (default: each engine's)")
+    parser.add_argument("--solver-iterations", type=int, default=None, help="default: each engine's")
     args = parser.parse_args()
     engines = args.engine or list(ENGINES)
 
     ctrl = LocomotionController(n_cpgs=3, period=4)
     for _ in range(1200):  # into the periodic tripod, as the experiments do
         ctrl.step()
-    robots = {e: open_sim_robot(e) for e in engines}
+    robots = {e: open_sim_robot(e, physics_dt_s=args.physics_dt, solver_iterations=args.solver_iterations)
+              for e in engines}
     updates = int(args.seconds / robots[engines[0]].control_dt_s)
-    keys = ("full", "backend", "bare")
+    keys = ("full", "backend", "bare", "bare_1")
     best = {e: dict.fromkeys(keys, float("inf")) for e in engines}
+    controller_s = float("inf")
 
     def timed(engine: str, key: str, fn) -> None:
         t0 = time.perf_counter()
@@ -55,26 +65,32 @@ def main() -> None:
         best[engine][key] = min(best[engine][key], time.perf_counter() - t0)
 
     for _ in range(args.repeats):
+        t0 = time.perf_counter()
         commands = [ctrl.step().copy() for _ in range(updates)]
+        controller_s = min(controller_s, time.perf_counter() - t0)
         for engine, robot in robots.items():
             # The controller carries on from where the last engine left it: the same tripod.
             robot.reset(0)
             timed(engine, "full", lambda: [robot.apply(ctrl.step()) for _ in range(updates)])
             robot.reset(0)
             timed(engine, "backend", lambda: [robot.apply(u) for u in commands])
-            step = bare_stepper(robot)
-            timed(engine, "bare", lambda: step(updates * robot.substeps))
+            for key, iterations in (("bare", robot.solver_iterations), ("bare_1", 1)):
+                step = bare_stepper(robot, iterations)
+                timed(engine, key, lambda: step(updates * robot.substeps))
 
     sim_s = updates * robots[engines[0]].control_dt_s
     print(f"simulated {sim_s:.0f} s per measurement, best of {args.repeats} rounds; x real time (one core)")
-    header = "| engine | physics step | solver iterations | controller + backend | backend | bare physics (standing) |"
-    print(header)
-    print("|---|---|---|---|---|---|")
+    print("| engine | physics step | solver iterations | controller + backend | backend | bare physics (standing) "
+          "| bare, 1 iteration | bare µs per physics step |")
+    print("|---|---|---|---|---|---|---|---|")
     for engine, robot in robots.items():
         b = best[engine]
+        steps = updates * robot.substeps
         print(f"| {engine} | {robot.physics_dt_s * 1e3:g} ms | {robot.solver_iterations} | "
-              f"{sim_s / b['full']:.1f} | {sim_s / b['backend']:.1f} | {sim_s / b['bare']:.1f} |")
+              f"{sim_s / b['full']:.1f} | {sim_s / b['backend']:.1f} | {sim_s / b['bare']:.1f} | "
+              f"{sim_s / b['bare_1']:.1f} | {1e6 * b['bare'] / steps:.0f} |")
         robot.close()
+    print(f"controller alone: {1e6 * controller_s / updates:.0f} µs per update")
     if len(engines) == 2:
         a, b = engines
         print(f"controller + backend, {b} / {a}: {best[a]['full'] / best[b]['full']:.1f}x")
