@@ -1,4 +1,4 @@
-# hexapod-cpg control server with the PyBullet simulator (issue 4).
+# hexapod-cpg control server with the PyBullet simulator (docs/api.md, "Docker").
 # Build and run with docker compose (see docker-compose.yml); the server binds 0.0.0.0 in
 # the container, so it needs a token: HEXAPOD_TOKEN.
 FROM python:3.11-slim

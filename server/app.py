@@ -1,4 +1,4 @@
-"""The FastAPI app: REST API, WebSocket telemetry, dashboard files (issue 4).
+"""The FastAPI app: REST API, WebSocket telemetry, dashboard files (docs/api.md).
 
 The lifespan owns everything with a thread or a port: the robot session's loop, the
 telemetry broadcaster, the recorder, the experiment runner and the viser server; it

@@ -1,5 +1,5 @@
-"""What every request passes before the app reads a byte of its body (docs/api.md, "Who may
-drive the robot"): an ASGI middleware in front of every route; and the log filter that
+"""What every request passes before the app reads a byte of its body (docs/api.md, "Control
+server API"): an ASGI middleware in front of every route; and the log filter that
 keeps the token out of the logs (:class:`RedactSecrets`).
 
 1. ``Host`` must name this server: a loopback name, the bound address, or one given with

@@ -600,7 +600,7 @@ class RobotSession:
             self.stats.record(start, None if period is None else scheduled, period)
             try:
                 self._update()
-            except Exception:  # noqa: BLE001 - log, keep the state, go on (issue 4)
+            except Exception:  # noqa: BLE001 - log, count (loop.errors), keep the state, go on
                 self.stats.errors += 1
                 # A broken robot fails every update: log the first ones, then every 100th.
                 if self.stats.errors <= 10 or self.stats.errors % 100 == 0:

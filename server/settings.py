@@ -1,4 +1,4 @@
-"""Server settings: one object built from the ``serve`` flags (issue 4)."""
+"""Server settings: one object built from the ``serve`` flags (docs/api.md, "Control server API")."""
 
 from __future__ import annotations
 

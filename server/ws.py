@@ -1,4 +1,4 @@
-"""WebSocket ``/ws``: telemetry frames out, commands in (issue 4).
+"""WebSocket ``/ws``: telemetry frames out, commands in (docs/api.md, "WebSocket `/ws`").
 
 One broadcaster task samples the session's latest update at the telemetry rate (a steady
 stream even when the loop runs slower or is paused) and serialises each update once; each client holds at most one pending frame, overwritten by the next

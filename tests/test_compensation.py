@@ -1,5 +1,5 @@
-"""Automatic damage compensation (issue 7): the search space, the optimizers on objectives
-with a known best, and the real objective on the simulator (process pool and Ray)."""
+"""Automatic damage compensation (docs/compensation.md): the search space, the optimizers on
+objectives with a known best, and the real objective on the simulator (process pool and Ray)."""
 
 import threading
 

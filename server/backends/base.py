@@ -15,11 +15,11 @@ import numpy as np
 
 
 class LegDamage(str, enum.Enum):
-    """How a leg is broken (issue 3).
+    """How a leg is broken (``PUT /api/legs/{leg}/damage``, docs/api.md "REST").
 
-    ``ctr_locked``: the paper's damage, the CTr joint held at its stance angle while TC and
-    FTi are still driven (the leg supports but cannot lift). ``lifted``: the leg held up off
-    the ground. ``unpowered``: all three joints limp.
+    ``ctr_locked``: the paper's damage (amosii.md §9), the CTr joint held at its stance angle
+    while TC and FTi are still driven (the leg supports but cannot lift). ``lifted``: the leg
+    held up off the ground. ``unpowered``: all three joints limp.
     """
 
     CTR_LOCKED = "ctr_locked"

@@ -1,5 +1,5 @@
-"""Automatic leg-damage compensation (issue 7): find CPG periods and M-neuron settings
-that walk the damaged robot straight again, measured in headless simulated trials.
+"""Automatic leg-damage compensation (docs/compensation.md): find CPG periods and M-neuron
+settings that walk the damaged robot straight again, measured in headless simulated trials.
 
 The paper tunes the periods by hand and names automatic tuning as future work; its
 follow-up (Ren et al., Information Sciences 2015) learned them by simulated annealing.

@@ -1,5 +1,5 @@
 """The compensation objective: candidates measured in headless simulated trials of the
-damaged robot (issue 7), on a local process pool or as Ray tasks.
+damaged robot, on a local process pool or as Ray tasks.
 
 A candidate is measured at a fidelity: ``None`` is the full walk (the trial settings'
 distance, 2 m by default: the paper's measure), a number is a short screening walk of that

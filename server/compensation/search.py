@@ -1,4 +1,4 @@
-"""Searches over a :class:`CompensationSpace` (issue 7).
+"""Searches over a :class:`CompensationSpace`.
 
 Every search asks an :class:`Objective` for the costs of batches of candidates (a batch
 runs in parallel) at a fidelity (None = the full walk, or a screening walk of so many

@@ -1,4 +1,4 @@
-"""The space of CPG settings a damage compensation searches (issue 7).
+"""The space of CPG settings a damage compensation searches.
 
 A candidate gives the master a gait period and each client either its M-neuron
 (synchronized to the master) or its own gait period: 5 · 6^(n−1) candidates, 180 for three
