@@ -18,6 +18,8 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.exception_handlers import http_exception_handler
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.responses import Response
+from starlette.types import Scope
 from fastapi.staticfiles import StaticFiles
 
 from server import jobs
@@ -118,8 +120,27 @@ def create_app(settings: Settings) -> FastAPI:
         app.include_router(router)
     app.include_router(ws_router)
     if WEB_DIR.is_dir():
-        app.mount("/", StaticFiles(directory=WEB_DIR, html=True), name="web")
+        app.mount("/", WebFiles(directory=WEB_DIR, html=True), name="web")
     return app
+
+
+class WebFiles(StaticFiles):
+    """The dashboard's files, behind every API route: a path that is neither a route nor a
+    file is 404 naming the path whatever the method (StaticFiles alone answers 405 to any
+    method but GET and HEAD before it looks), a file 405 to a method but GET and HEAD
+    (docs/api.md, "REST": errors)."""
+
+    async def get_response(self, path: str, scope: Scope) -> Response:
+        readable = scope["method"] in ("GET", "HEAD")
+        try:
+            response = await super().get_response(path, scope if readable else {**scope, "method": "GET"})
+        except StarletteHTTPException as exc:
+            if exc.status_code != 404:
+                raise
+            raise StarletteHTTPException(404, f"no such path: {scope['path']}") from None
+        if not readable:
+            raise StarletteHTTPException(405, headers={"Allow": "GET, HEAD"})
+        return response
 
 
 def _without_auth(openapi: Callable[[], dict]) -> Callable[[], dict]:

@@ -81,6 +81,21 @@ def test_cpg_errors_are_4xx_naming_what_is_wrong(client):
     assert client.patch("/api/cpgs/1", content=b"\xff\xfe not json").status_code == 422
 
 
+def test_an_unknown_path_is_404_naming_it_whatever_the_method(client):
+    for method, path in (("GET", "/nope"), ("POST", "/nope"), ("PUT", "/api/nope"), ("DELETE", "/x/y"),
+                         ("PATCH", "/api/cpgs/1/nope"), ("OPTIONS", "/api/nope")):
+        r = client.request(method, path)
+        assert (r.status_code, r.json()) == (404, {"detail": f"no such path: {path}"}), (method, path)
+    # A known path, a route or one of the dashboard's files, refuses a method it does not
+    # have with 405; OPTIONS on a route names its methods.
+    r = client.delete("/api/state")
+    assert r.status_code == 405 and r.headers["allow"] == "GET, OPTIONS"
+    r = client.post("/index.html")
+    assert r.status_code == 405 and r.headers["allow"] == "GET, HEAD"
+    r = client.options("/api/state")
+    assert r.status_code == 204 and r.headers["allow"] == "GET, OPTIONS"
+
+
 def test_network_and_gait(client):
     assert client.put("/api/network", json={"cpgs": 6}).status_code == 200
     cpgs = state(client)["cpgs"]
