@@ -512,13 +512,15 @@ class RobotSession:
                     log.warning("the robot's link is down: paused (start again once it is back)")
                     self.running = False
                     self.link_lost = True
-            elif self.estop or self.robot.needs_stream:
-                # Hold the last posture: keep the servos on their last targets (paused too on
-                # a robot that stands itself without a stream; its link stays observed).
+            elif self.robot.needs_stream:
+                # Paused or e-stopped on a robot that stands itself without a stream (MBoard):
+                # keep its servos on their last targets, so it holds the posture and its link
+                # stays observed.
                 obs = self.robot.apply(self._held)
                 swing = self._latest.swing
             else:
-                # Paused (simulator): the world does not step; publish the unchanged state.
+                # Paused or e-stopped (simulator): the world does not step, posture and robot
+                # time included (docs/api.md, "Control server API"); the unchanged state.
                 self._publish_settings()
                 return
             self._publish(obs, self._held, swing)
@@ -606,8 +608,8 @@ class RobotSession:
                 if self.stats.errors <= 10 or self.stats.errors % 100 == 0:
                     log.exception("control update failed (%d so far)", self.stats.errors)
             if period is None:
-                if not (self.running or self.estop):
-                    self._wait(idle_s)
+                if not (self.running or self.robot.needs_stream):
+                    self._wait(idle_s)  # nothing steps the robot: no update to run at once
                 continue
             scheduled += period
             now = time.monotonic()

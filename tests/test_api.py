@@ -160,16 +160,37 @@ def test_estop_holds_posture_and_is_latched(client):
     assert held["estop"] and not held["running"]
     with client.websocket_connect("/ws") as ws:
         frames = [ws.receive_json() for _ in range(5)]
-    # The motors hold one posture while the robot keeps being simulated.
+    # The motors hold one posture; the simulator does not step (docs/api.md): one moment.
     assert all(f["estop"] for f in frames)
-    assert all(f["motors"] == frames[0]["motors"] for f in frames)
-    assert frames[-1]["t"] > frames[0]["t"]
+    assert all((f["motors"], f["t"], f["pose"]) == (frames[0]["motors"], held["t"], held["pose"]) for f in frames)
     r = client.post("/api/start")
     assert r.status_code == 409 and "estop" in r.json()["detail"]
     assert client.delete("/api/estop").status_code == 200
     s = state(client)
     assert not s["estop"] and not s["running"]
     assert client.post("/api/start").status_code == 200
+
+
+def test_robot_time_stands_still_while_paused_or_estopped(client):
+    client.post("/api/start")
+    wait_for(lambda: state(client), lambda s: s["step"] > 10)
+    assert client.post("/api/pause").status_code == 200
+    paused = state(client)
+    time.sleep(0.3)  # 24 updates at this speed, had the robot been stepped
+    assert client.post("/api/estop").status_code == 200
+    time.sleep(0.3)
+    estopped = state(client)
+    assert client.delete("/api/estop").status_code == 200
+    cleared = state(client)
+    time.sleep(0.3)
+    still = state(client)
+    for s in (estopped, cleared, still):
+        assert (s["t"], s["step"], s["pose"]) == (paused["t"], paused["step"], paused["pose"])
+    # Robot time is the updates walked: every one since the reset, nothing else.
+    assert paused["t"] == pytest.approx(paused["step"] / 20, abs=1e-9)
+    assert client.post("/api/start").status_code == 200
+    walked = wait_for(lambda: state(client), lambda s: s["step"] > paused["step"] + 5)
+    assert walked["t"] == pytest.approx(walked["step"] / 20, abs=1e-9)
 
 
 def test_reset_returns_to_origin_and_keeps_settings(client):

@@ -40,6 +40,34 @@ def test_a_page_opened_mid_walk_shows_the_whole_path_since_reset(browser, server
         page.close()
 
 
+def test_the_header_says_robot_time_and_it_stands_still_while_paused_or_estopped(browser, server):
+    with server.client() as api:
+        api.post("/api/reset").raise_for_status()
+        api.post("/api/start").raise_for_status()
+        deadline = time.monotonic() + 30
+        while api.get("/api/state").json()["step"] < 20 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        api.post("/api/pause").raise_for_status()
+        paused = api.get("/api/state").json()
+    page, problems = open_dashboard(browser, server)
+    try:
+        header = page.locator("#clock-t")
+        moment = f"robot time {paused['t']:.1f} s · update {paused['step']}"
+        expect(header).to_have_text(f"{moment} · paused")
+        assert "standing still while paused or e-stopped" in header.get_attribute("title")
+        with server.client() as api:
+            api.post("/api/estop").raise_for_status()
+            expect(header).to_have_text(f"{moment} · e-stop")
+            frames = page.evaluate("window.dashboard.telemetry.framesReceived")
+            page.wait_for_function(f"window.dashboard.telemetry.framesReceived > {frames + 10}")
+            expect(header).to_have_text(f"{moment} · e-stop")  # e-stopped, the world does not step
+            api.delete("/api/estop").raise_for_status()
+        expect(header).to_have_text(f"{moment} · paused")
+        problems.assert_none()
+    finally:
+        page.close()
+
+
 def test_drive_network_and_loop_come_from_frames_without_polling_the_state(browser, server):
     page, problems = open_dashboard(browser, server)
     state_requests = []

@@ -106,8 +106,9 @@ export class RunControls {
     }
     if (!p.isHeld("drive")) this.showDrive(f.drive);
     const clock = $("clock-t");
-    clock.textContent = `t ${f.t.toFixed(1)} s · update ${f.step}${f.estop ? " · e-stop" : f.running ? "" : " · paused"}`;
-    clock.title = "t: the robot's time; update: controller updates since the last reset";
+    clock.textContent = `robot time ${f.t.toFixed(1)} s · update ${f.step}${f.estop ? " · e-stop" : f.running ? "" : " · paused"}`;
+    clock.title = "robot time: simulated seconds walked since the last reset, standing still while paused or e-stopped " +
+      "(on the real robot: wall time since the last reset); update: controller updates since the last reset";
     const loop = f.loop;
     if (loop) {
       const target = loop.target_hz === null ? "unpaced" : `${loop.target_hz.toFixed(0)} Hz`;
