@@ -345,36 +345,44 @@ class FrameCpg(BaseModel):
     converged: bool
 
 
-class Frame(BaseModel):
-    """One telemetry frame on ``/ws`` (``type = "frame"``): the latest controller update,
-    sent at the telemetry rate (``--telemetry-hz``, 30 by default; the same ``step`` again
-    when no update came in between; stale frames dropped per client)."""
+class UpdateFields(BaseModel):
+    """What one controller update shows, live (:class:`Frame`) and recorded
+    (:class:`ReplayFrame`), under the same names."""
 
-    type: Literal["frame"] = "frame"
     t: float
+    """Robot time since the last reset, s (docs/api.md, "Control server API")."""
     step: int
+    """Controller updates since the last reset."""
     running: bool
     estop: bool
     connected: bool
-    link_lost: bool = False
-    """The link to the robot was lost while it walked, so the session paused itself (and
-    stays paused when the link is back: start again); cleared by start."""
-    cpgs: list[FrameCpg]
+    network: int
+    """Number of CPGs (1, 3 or 6)."""
     motors: list[float] = Field(min_length=19, max_length=19)
-    """The 19 commands of the last update, AMOSII order (controller.layout.MOTOR_NAMES)."""
+    """The 19 commands of the update, AMOSII order (controller.layout.MOTOR_NAMES)."""
     joints: list[float] | None
     """18 leg joint angles, rad (URDF joint frame)."""
     joints_measured: bool
     """False when ``joints`` are the commanded angles because the robot reports none."""
     contacts: list[bool] | None
     swing: list[bool] = Field(min_length=6, max_length=6)
-    """Leg lifted by the last commands (LEGS order)."""
+    """Leg lifted by the update's commands (LEGS order)."""
     legs: dict[str, DamageMode | None]
     """Damage per leg."""
     pose: Pose | None
+
+
+class Frame(UpdateFields):
+    """One telemetry frame on ``/ws`` (``type = "frame"``): the latest controller update,
+    sent at the telemetry rate (``--telemetry-hz``, 30 by default; the same ``step`` again
+    when no update came in between; stale frames dropped per client)."""
+
+    type: Literal["frame"] = "frame"
+    link_lost: bool = False
+    """The link to the robot was lost while it walked, so the session paused itself (and
+    stays paused when the link is back: start again); cleared by start."""
+    cpgs: list[FrameCpg]
     odometry: OdometryState | None
-    network: int
-    """Number of CPGs (1, 3 or 6)."""
     drive: Direction
     foot_sensors: list[float] | None
     """As in ``State``."""
@@ -607,26 +615,13 @@ class ReplayCpg(BaseModel):
     output: list[float] = Field(min_length=2, max_length=2)
 
 
-class ReplayFrame(BaseModel):
+class ReplayFrame(UpdateFields):
     """One recorded controller update in the shape of a telemetry frame (``Frame``), with
     what a recording keeps (no loop statistics, drive, sensors, μ or convergence)."""
 
     row: int
     """Index of the row in the recording, from 0."""
-    t: float
-    step: int
-    running: bool
-    estop: bool
-    connected: bool
-    network: int
     cpgs: list[ReplayCpg]
-    motors: list[float] = Field(min_length=19, max_length=19)
-    joints: list[float] | None
-    joints_measured: bool
-    contacts: list[bool] | None
-    swing: list[bool] = Field(min_length=6, max_length=6)
-    legs: dict[str, DamageMode | None]
-    pose: Pose | None
     odometry: dict[str, float | None] | None
     """distance_m, lateral_deviation_m, heading_change_deg."""
 
