@@ -1,5 +1,6 @@
 """Shared test fixtures: the headless browser and a dashboard page that records what goes
-wrong (web/README.md; used by tests/test_browser.py and tests/test_compensate_browser.py)."""
+wrong (web/README.md; used by tests/test_browser.py and tests/test_compensate_browser.py),
+and a real server on the MBoard emulator (tests/live_mboard.py)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from pathlib import Path
 from urllib.parse import urlsplit
 
 import pytest
+from live_mboard import ServerOnEmulator
 from live_server import REPO, LiveServer
 from playwright.sync_api import Browser, Page, expect, sync_playwright
 
@@ -24,6 +26,17 @@ CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-backg
                  "--disable-component-update", "--no-first-run"]
 LOOPBACK_HOSTS = {"127.0.0.1", "localhost", "::1", "[::1]"}
 VIEWPORT = {"width": 1440, "height": 900}  # a common laptop screen
+
+
+@pytest.fixture
+def server_on_emulator(tmp_path):
+    """``hexapod-cpg serve --backend mboard`` on the board emulator, the link up; both end
+    with the test, the emulator the test last plugged in (``replug``) too."""
+    rig = ServerOnEmulator(tmp_path)
+    try:
+        yield rig.start()
+    finally:
+        rig.close()
 
 
 @pytest.fixture(scope="module")

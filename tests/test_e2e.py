@@ -103,33 +103,26 @@ def test_ctrl_c_stops_cleanly(tmp_path):
             sock.bind(("127.0.0.1", port))
 
 
-def test_the_same_server_drives_the_real_robot_protocol(tmp_path):
+def test_the_same_server_drives_the_real_robot_protocol(server_on_emulator):
     """--backend mboard on the MBoard emulator's pty: what the robot cannot measure is null."""
-    emulator = subprocess.Popen([sys.executable, "-m", "server.cli", "mboard-emulator"], cwd=REPO,
-                                stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
-    try:
-        device = emulator.stdout.readline().split()[1]
-        with LiveServer(tmp_path, "--backend", "mboard", "--device", device) as server, server.client() as api:
-            health = api.get("/api/health").json()
-            assert health == {"status": "ok", "backend": "mboard", "connected": True, "link": health["link"]}
-            assert health["link"]["device"] == device
-            assert api.post("/api/start").status_code == 200
-            r = api.put("/api/legs/LH/damage", json={"mode": "unpowered"})
-            assert r.status_code == 409 and "unpowered" in r.json()["detail"]
-            assert api.put("/api/legs/LH/damage", json={"mode": "lifted"}).status_code == 200
-            frame, _ = asyncio.run(_first_frame_where(server.ws_url, lambda f: f["step"] > 5, 5.0))
-            assert frame["connected"] and frame["legs"]["LH"] == "lifted"
-            assert frame["joints_measured"] is False and len(frame["joints"]) == 18  # commanded angles
-            assert frame["pose"] is None and frame["odometry"] is None
-            assert len(frame["contacts"]) == 6
-            state = api.get("/api/state").json()
-            assert state["pose"] is None and state["loop"]["errors"] == 0
-            assert api.get("/api/config").json()["speed"] == 1.0
-            assert api.put("/api/speed", json={"speed": 2}).status_code == 409
-    finally:
-        emulator.stdin.close()
-        emulator.terminate()
-        emulator.wait(10)
+    server = server_on_emulator.server
+    with server.client() as api:
+        health = api.get("/api/health").json()
+        assert health == {"status": "ok", "backend": "mboard", "connected": True, "link": health["link"]}
+        assert health["link"]["device"] == str(server_on_emulator.link)
+        assert api.post("/api/start").status_code == 200
+        r = api.put("/api/legs/LH/damage", json={"mode": "unpowered"})
+        assert r.status_code == 409 and "unpowered" in r.json()["detail"]
+        assert api.put("/api/legs/LH/damage", json={"mode": "lifted"}).status_code == 200
+        frame, _ = asyncio.run(_first_frame_where(server.ws_url, lambda f: f["step"] > 5, 5.0))
+        assert frame["connected"] and frame["legs"]["LH"] == "lifted"
+        assert frame["joints_measured"] is False and len(frame["joints"]) == 18  # commanded angles
+        assert frame["pose"] is None and frame["odometry"] is None
+        assert len(frame["contacts"]) == 6
+        state = api.get("/api/state").json()
+        assert state["pose"] is None and state["loop"]["errors"] == 0
+        assert api.get("/api/config").json()["speed"] == 1.0
+        assert api.put("/api/speed", json={"speed": 2}).status_code == 409
 
 
 def test_scene_follows_the_robot_without_creating_nodes(tmp_path):

@@ -7,13 +7,9 @@ bytes and hand-made replies), and the board emulator on a pty or loopback TCP.
 from __future__ import annotations
 
 import concurrent.futures
-import json
 import logging
 import os
-import queue
 import select
-import subprocess
-import sys
 import threading
 import time
 import tty
@@ -28,7 +24,7 @@ from server.backends.mboard import MBoardRobot, UnsupportedDamage
 from server.backends.mboard_emulator import BoardEmulator, EmulatorLink
 from server.backends.mboard_protocol import MOTOR_CHANNELS, commands_from_channels, motor_frame, sensor_reply
 
-from live_server import REPO, LiveServer
+from live_mboard import EmulatorProcess
 from live_server import wait_for as poll
 from test_mboard_protocol import SPEC_AT_MINUS_ONE, SPEC_CHANNEL
 
@@ -482,109 +478,59 @@ def test_idle_link_is_polled_so_connected_follows_the_cable(emulator):
 
 # --- end to end: emulator process + real server process ----------------------------------
 
-class EmulatorProcess:
-    """``hexapod-cpg mboard-emulator --link PATH`` in a subprocess, driven over its stdin."""
+def test_server_on_the_emulator_survives_unplug_and_estops_and_stands_on_shutdown(server_on_emulator):
+    server, emulator = server_on_emulator.server, server_on_emulator.emulator
+    with server.client() as api:
+        def health() -> dict:
+            return api.get("/api/health").json()
 
-    def __init__(self, *flags: str):
-        self.process = subprocess.Popen(
-            [sys.executable, "-m", "server.cli", "mboard-emulator", *flags],
-            cwd=REPO, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, bufsize=1)
-        # A reader thread: select() on a buffered text pipe misses lines already buffered.
-        self.lines: queue.Queue[str] = queue.Queue()
-        threading.Thread(target=lambda: [self.lines.put(line) for line in self.process.stdout], daemon=True).start()
-        self.device = self._line_starting("device ").split()[1]
+        assert {k: health()[k] for k in ("status", "backend", "connected")} == {"status": "ok", "backend": "mboard", "connected": True}
+        assert api.post("/api/start").status_code == 200
+        first = emulator.state()
+        time.sleep(1.5)
+        walking = emulator.state()
+        assert walking["frames"] > first["frames"] + 10
+        assert walking["channels"] != first["channels"]
 
-    def _line_starting(self, prefix: str, timeout_s: float = 20.0) -> str:
-        deadline = time.monotonic() + timeout_s
-        while (left := deadline - time.monotonic()) > 0:
-            try:
-                line = self.lines.get(timeout=left)
-            except queue.Empty:
-                break
-            if line.startswith(prefix):
-                return line
-        raise RuntimeError(f"the emulator printed no {prefix!r} line")
+        emulator.pull_cable()
+        assert wait_for(lambda: not health()["connected"], 3.0)
+        assert health()["status"] == "degraded"
+        assert api.get("/api/state").json()["connected"] is False
+        time.sleep(1.0)
+        assert server.process.poll() is None and not health()["connected"]
 
-    def command(self, line: str, answer: str) -> str:
-        self.process.stdin.write(line + "\n")
-        return self._line_starting(answer)
+        # The lost link latched a pause: plugged back in, the robot holds its posture ...
+        lost = api.get("/api/state").json()
+        assert (lost["running"], lost["link_lost"]) == (False, True)
+        emulator = server_on_emulator.replug()  # plugged back in
+        assert wait_for(lambda: health()["connected"], 5.0)
+        back = poll(lambda: api.get("/api/state").json(), lambda s: s["connected"], 5.0)
+        assert (back["running"], back["link_lost"]) == (False, True)  # the reconnect shows
+        time.sleep(1.3)  # the ramp (1 s) back to the held posture
+        resumed = emulator.state()
+        time.sleep(1.0)
+        later = emulator.state()
+        assert later["frames"] > resumed["frames"] + 5 and later["channels"] == resumed["channels"]
+        # ... until someone starts it again.
+        assert api.post("/api/start").status_code == 200
+        walking = api.get("/api/state").json()
+        assert (walking["running"], walking["link_lost"]) == (True, False)
+        time.sleep(1.0)
+        assert emulator.state()["channels"] != later["channels"]
 
-    def state(self) -> dict:
-        return json.loads(self.command("state", "{"))
+        refused = api.put("/api/legs/RH/damage", json={"mode": "unpowered"})
+        assert refused.status_code == 409 and "unpowered" in refused.text
 
-    def pull_cable(self) -> None:
-        """SIGKILL: the board vanishes mid-stream, nothing is cleaned up."""
-        self.process.kill()
-        self.process.wait(5)
-
-    def quit(self) -> None:
-        if self.process.poll() is None:
-            self.process.stdin.write("quit\n")
-            self.process.stdin.flush()
-            self.process.wait(10)
-
-
-def test_server_on_the_emulator_survives_unplug_and_estops_and_stands_on_shutdown(tmp_path):
-    link = tmp_path / "ttyAMOS"
-    emulator = EmulatorProcess("--link", str(link))
-    server = LiveServer(tmp_path, "--backend", "mboard", "--device", str(link))
-    try:
-        server.start()
-        with server.client() as api:
-            def health() -> dict:
-                return api.get("/api/health").json()
-
-            assert wait_for(lambda: health()["connected"], 5.0)
-            assert {k: health()[k] for k in ("status", "backend", "connected")} == {"status": "ok", "backend": "mboard", "connected": True}
-            assert api.post("/api/start").status_code == 200
-            first = emulator.state()
-            time.sleep(1.5)
-            walking = emulator.state()
-            assert walking["frames"] > first["frames"] + 10
-            assert walking["channels"] != first["channels"]
-
-            emulator.pull_cable()
-            assert wait_for(lambda: not health()["connected"], 3.0)
-            assert health()["status"] == "degraded"
-            assert api.get("/api/state").json()["connected"] is False
-            time.sleep(1.0)
-            assert server.process.poll() is None and not health()["connected"]
-
-            # The lost link latched a pause: plugged back in, the robot holds its posture ...
-            lost = api.get("/api/state").json()
-            assert (lost["running"], lost["link_lost"]) == (False, True)
-            emulator = EmulatorProcess("--link", str(link))  # plugged back in
-            assert wait_for(lambda: health()["connected"], 5.0)
-            back = poll(lambda: api.get("/api/state").json(), lambda s: s["connected"], 5.0)
-            assert (back["running"], back["link_lost"]) == (False, True)  # the reconnect shows
-            time.sleep(1.3)  # the ramp (1 s) back to the held posture
-            resumed = emulator.state()
-            time.sleep(1.0)
-            later = emulator.state()
-            assert later["frames"] > resumed["frames"] + 5 and later["channels"] == resumed["channels"]
-            # ... until someone starts it again.
-            assert api.post("/api/start").status_code == 200
-            walking = api.get("/api/state").json()
-            assert (walking["running"], walking["link_lost"]) == (True, False)
-            time.sleep(1.0)
-            assert emulator.state()["channels"] != later["channels"]
-
-            refused = api.put("/api/legs/RH/damage", json={"mode": "unpowered"})
-            assert refused.status_code == 409 and "unpowered" in refused.text
-
-            assert api.post("/api/estop").status_code == 200
-            time.sleep(0.3)
-            held = emulator.state()
-            time.sleep(0.5)
-            still = emulator.state()
-            assert still["frames"] > held["frames"]  # still streaming ...
-            assert still["channels"] == held["channels"]  # ... the same posture
-        assert server.stop() == 0
-        stood = emulator.state()
-        assert np.allclose(commands_from_channels(bytes(stood["channels"])), STANDING, atol=0.01)
-    finally:
-        server.kill()
-        emulator.quit()
+        assert api.post("/api/estop").status_code == 200
+        time.sleep(0.3)
+        held = emulator.state()
+        time.sleep(0.5)
+        still = emulator.state()
+        assert still["frames"] > held["frames"]  # still streaming ...
+        assert still["channels"] == held["channels"]  # ... the same posture
+    assert server.stop() == 0
+    stood = emulator.state()
+    assert np.allclose(commands_from_channels(bytes(stood["channels"])), STANDING, atol=0.01)
 
 
 def test_emulator_cli_over_tcp_obeys_its_stdin_commands():
@@ -610,25 +556,21 @@ def test_emulator_cli_over_tcp_obeys_its_stdin_commands():
         emulator.quit()
 
 
-def test_the_dashboard_says_the_link_was_lost_until_someone_starts_again(tmp_path, browser):
+def test_the_dashboard_says_the_link_was_lost_until_someone_starts_again(server_on_emulator, browser):
     """Unplugged, the header says the robot does not respond; plugged back, that the lost
     link paused it until Start; started, neither (docs/real-robot.md, link loss)."""
-    link = tmp_path / "ttyAMOS"
-    emulator = EmulatorProcess("--link", str(link))
-    server = LiveServer(tmp_path, "--backend", "mboard", "--device", str(link), "--no-viser")
+    server, emulator = server_on_emulator.server, server_on_emulator.emulator
     page = browser.new_page()
     label = page.locator("#connection .label")
     try:
-        server.start()
         with server.client() as api:
-            assert wait_for(lambda: api.get("/api/health").json()["connected"], 5.0)
             page.goto(server.url)
             page.wait_for_function("document.querySelector('#connection .label').textContent.startsWith('live · mboard')")
             assert api.post("/api/start").status_code == 200
             emulator.pull_cable()
             page.wait_for_function("document.querySelector('#connection .label').textContent.includes('robot not responding')",
                                    timeout=10_000)
-            emulator = EmulatorProcess("--link", str(link))  # plugged back in
+            server_on_emulator.replug()  # plugged back in
             page.wait_for_function("document.querySelector('#connection .label').textContent.includes('link was lost')",
                                    timeout=10_000)
             assert page.locator("#connection").get_attribute("data-robot") == "latched"
@@ -638,5 +580,3 @@ def test_the_dashboard_says_the_link_was_lost_until_someone_starts_again(tmp_pat
             assert label.text_content() == "live · mboard"
     finally:
         page.close()
-        server.stop()
-        emulator.quit()
