@@ -24,6 +24,9 @@ class KnownObjective:
         self.trials = 0
         self.calls = []
 
+    def stream(self, candidates, fidelity=None):
+        yield from zip(candidates, self(candidates, fidelity))
+
     def __call__(self, candidates, fidelity=None):
         self.trials += len(candidates)
         self.calls.append((len(candidates), fidelity))
@@ -56,8 +59,9 @@ def test_exhaustive_search_finds_the_known_best_of_the_3_cpg_space():
     result = successive_halving(list(CompensationSpace(3)), objective)
     assert result.best.genes == target
     assert result.best_cost == pytest.approx(0.0)
-    # Every candidate screened once on 6 s walks, a quarter on 15 s walks, a sixteenth on full walks.
-    assert [f for _, f in objective.calls] == [6.0] * 90 + [15.0] * 23 + [None] * 6
+    # Every candidate screened once on 6 s walks, a quarter on 15 s walks, a sixteenth on full
+    # walks, each rung handed to the workers whole.
+    assert objective.calls == [(180, 6.0), (45, 15.0), (12, None)]
     assert objective.trials == 180 + 45 + 12
     assert [c.genes for c, _ in result.ranking][0] == target
 

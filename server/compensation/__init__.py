@@ -94,17 +94,18 @@ def compensate(
     cancelled = False
     with TrialRunner(workers, ray_address) as runner:
         objective = TrialObjective(base, runner, seeds=(seed,))
-        kw = dict(batch=max(2, runner.workers), progress=progress or (lambda *_: None), cancel=cancel)
+        kw = dict(progress=progress or (lambda *_: None), cancel=cancel)
+        batch = max(2, runner.workers)
         try:
             if method == "exhaustive":
                 result = successive_halving(list(space), objective, method="exhaustive", **kw)
             elif method == "sa":
                 result = simulated_annealing(
                     space, objective, budget or DEFAULT_BUDGET["sa"], seed,
-                    start=space.uncompensated(base_period), **kw,
+                    start=space.uncompensated(base_period), batch=batch, **kw,
                 )
             else:
-                result = tpe(space, objective, budget or DEFAULT_BUDGET["tpe"], seed, **kw)
+                result = tpe(space, objective, budget or DEFAULT_BUDGET["tpe"], seed, batch=batch, **kw)
         except Cancelled as stop:
             result, cancelled = stop.result, True
         before_candidate = space.uncompensated(base_period)

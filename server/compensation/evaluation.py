@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Sequence
+from typing import Iterator, Sequence
 
 from server.experiments import TrialResult, TrialSettings
 from server.experiments.pool import TrialRunner
@@ -85,14 +85,21 @@ class TrialObjective:
         return replace(self.base, periods=candidate.periods, synchronized=candidate.synchronized[1:], max_time_s=max_time_s)
 
     def __call__(self, candidates: Sequence[Candidate], fidelity: Fidelity = None) -> list[float]:
-        todo = [c for c in dict.fromkeys(candidates) if (c, fidelity) not in self.results]
+        costs = dict(self.stream(candidates, fidelity))
+        return [costs[c] for c in candidates]
+
+    def stream(self, candidates: Sequence[Candidate], fidelity: Fidelity = None) -> Iterator[tuple[Candidate, float]]:
+        """(candidate, cost) in the order of ``candidates`` (each once), as each one's trials
+        are done; all of them are handed to the runner at once."""
+        unique = list(dict.fromkeys(candidates))
+        todo = [c for c in unique if (c, fidelity) not in self.results]
         jobs = [(self.settings(c, fidelity), seed) for c in todo for seed in self.seeds]
-        results = self.runner.run(jobs)
-        self.trials += len(jobs)
-        n = len(self.seeds)
-        for i, c in enumerate(todo):
-            self.results[(c, fidelity)] = results[i * n : (i + 1) * n]
-        return [self.cost(c, fidelity) for c in candidates]
+        results = self.runner.imap(jobs)
+        for c in unique:
+            if (c, fidelity) not in self.results:
+                self.results[(c, fidelity)] = [next(results) for _ in self.seeds]
+                self.trials += len(self.seeds)
+            yield c, self.cost(c, fidelity)
 
     def cost(self, candidate: Candidate, fidelity: Fidelity = None) -> float:
         runs = self.results[(candidate, fidelity)]

@@ -1,8 +1,10 @@
 """Searches over a :class:`CompensationSpace`.
 
-Every search asks an :class:`Objective` for the costs of batches of candidates (a batch
-runs in parallel) at a fidelity (None = the full walk, or a screening walk of so many
-seconds), and stops early when its ``cancel`` event is set. Lower cost is better.
+Every search asks an :class:`Objective` for the costs of candidates at a fidelity (None =
+the full walk, or a screening walk of so many seconds): in batches that run in parallel, or
+(successive halving, whose rungs do not depend on their own results) a whole rung streamed
+through the workers, so no worker waits for a batch's slowest walk. A search stops early
+when its ``cancel`` event is set. Lower cost is better.
 
 - :func:`successive_halving`: every candidate on short walks, the best quarter on longer ones,
   the best on full walks. Over the whole space it is the exhaustive search for 3 CPGs.
@@ -17,7 +19,7 @@ from __future__ import annotations
 import math
 import threading
 from dataclasses import dataclass, field
-from typing import Callable, Protocol, Sequence
+from typing import Callable, Iterator, Protocol, Sequence
 
 import numpy as np
 
@@ -30,6 +32,9 @@ Fidelity = float | None
 
 class Objective(Protocol):
     def __call__(self, candidates: Sequence[Candidate], fidelity: Fidelity = None) -> list[float]: ...
+
+    def stream(self, candidates: Sequence[Candidate], fidelity: Fidelity = None) -> Iterator[tuple[Candidate, float]]:
+        """(candidate, cost) for each of ``candidates`` in order, each as soon as it is known."""
 
     trials: int
     """Simulated trials run so far (cached repeats not counted)."""
@@ -105,7 +110,6 @@ def successive_halving(
     objective: Objective,
     rungs: Sequence[Fidelity] = (6.0, 15.0, None),
     eta: int = 4,
-    batch: int = 2,
     progress: Progress = _noop,
     cancel: threading.Event | None = None,
     method: str = "successive_halving",
@@ -123,10 +127,9 @@ def successive_halving(
     for rung, (fidelity, size) in enumerate(zip(rungs, sizes)):
         pool = pool[:size]
         costs: dict[Candidate, float] = {}
-        for chunk in _batches(pool, batch):
-            values = objective(chunk, fidelity)
-            costs.update(zip(chunk, values))
-            tracker.record(chunk, values, full=rung == len(rungs) - 1)
+        for candidate, cost in objective.stream(pool, fidelity):
+            costs[candidate] = cost
+            tracker.record([candidate], [cost], full=rung == len(rungs) - 1)
         pool = sorted(pool, key=lambda c: (costs[c], c))
     return tracker.result()
 
