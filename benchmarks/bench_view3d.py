@@ -1,14 +1,18 @@
 """The control loop's own statistics with and without the embedded 3D view (docs/api.md,
 "3D view"): a paced server at 20 Hz, measured with no page, with one dashboard tab and its
 3D view (headless Chromium, software WebGL: the costly case), and with that tab plus 20
-WebSocket telemetry clients. Each condition on a fresh server.
+WebSocket telemetry clients. Each condition on a fresh server; ``--hog`` adds a process
+spinning on one core for the whole run (a busy machine); ``--only N`` runs condition N
+(0, 1, 2) alone.
 
-    python benchmarks/bench_view3d.py --duration 30
+    python benchmarks/bench_view3d.py --duration 300 [--hog] [--only 2]
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing
+import os
 import sys
 import tempfile
 import threading
@@ -38,6 +42,13 @@ def readers(url: str, n: int, stop: threading.Event) -> list[threading.Thread]:
     return threads
 
 
+def spin() -> None:
+    """A CPU hog: one busy core (the first), forever."""
+    os.sched_setaffinity(0, {0})
+    while True:
+        pass
+
+
 def measure(page: bool, clients: int, duration_s: float, warmup_s: float) -> dict:
     with tempfile.TemporaryDirectory() as data, ExitStack() as stack:
         server = stack.enter_context(LiveServer(Path(data), viser=True))
@@ -64,9 +75,15 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--duration", type=float, default=30.0, help="measured seconds per condition")
     parser.add_argument("--warmup", type=float, default=8.0, help="seconds before measuring")
+    parser.add_argument("--hog", action="store_true", help="a process spinning on one core beside it")
+    parser.add_argument("--only", type=int, choices=range(len(CONDITIONS)), help="run this condition only")
     args = parser.parse_args()
-    for name, page, clients in CONDITIONS:
+    if args.hog:
+        hog = multiprocessing.Process(target=spin, daemon=True)
+        hog.start()
+    for name, page, clients in CONDITIONS if args.only is None else [CONDITIONS[args.only]]:
         r = measure(page, clients, args.duration, args.warmup)
+        name += " + CPU hog" if args.hog else ""
         print(f"{name:<44} {r['rate_hz']:5.1f} Hz, jitter p50 {r['jitter_ms_p50']:5.1f} ms, "
               f"p99 {r['jitter_ms_p99']:6.1f} ms, overruns {r['overruns']} in {args.duration:g} s", flush=True)
     return 0
