@@ -11,7 +11,7 @@ import numpy as np
 from controller import GAIT_NAMES, LocomotionController
 from controller.analysis import swing_diagram
 from server.palette import PALETTE, STANCE
-from server.plotting import plt, save_figure
+from server.plotting import save_figure, subplots
 
 #: Leg rows top to bottom with the paper's names (R1 = RF ... L3 = LH).
 PAPER_LEG_ROWS = (("R1", 0), ("R2", 1), ("R3", 2), ("L1", 3), ("L2", 4), ("L3", 5))
@@ -21,7 +21,7 @@ WARMUP_UPDATES = 3000  # the master's orbit has converged by then at every gait 
 def gait_figure(path: Path, window_updates: int = 360) -> Path:
     """Fig. 4: stance (filled) and swing (white) per leg, for periods 9, 8, 6, 5, 4."""
     periods = (9, 8, 6, 5, 4)
-    fig, axes = plt.subplots(len(periods), 1, figsize=(9, 9), sharex=True)
+    fig, axes = subplots(len(periods), 1, figsize=(9, 9), sharex=True)
     for ax, period in zip(axes, periods):
         ctrl = LocomotionController(n_cpgs=1, period=period)
         swing_diagram(ctrl, WARMUP_UPDATES)
@@ -50,7 +50,7 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 def cpg_figure(path: Path, window_updates: int = 60) -> Path:
     """Fig. 7: x1 of the master (period 4) and a client, (a) synchronized, (b) at period 5."""
-    fig, axes = plt.subplots(2, 1, figsize=(9, 5.5), sharex=True)
+    fig, axes = subplots(2, 1, figsize=(9, 5.5), sharex=True)
     for ax, synchronized, title in (
         (axes[0], True, "(a) synchrony: client's M-neuron active"),
         (axes[1], False, "(b) asynchrony: client at its own period 5"),

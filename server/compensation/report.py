@@ -8,13 +8,13 @@ from pathlib import Path
 import numpy as np
 
 from server.palette import AFTER, BEFORE
-from server.plotting import plt, save_figure
+from server.plotting import save_figure, subplots
 
 
 def trajectory_figure(result, path: Path) -> Path:
     """Top view of the uncompensated and the compensated walk against the straight line."""
     data = result.to_dict()
-    fig, ax = plt.subplots(figsize=(7, 4.5))
+    fig, ax = subplots(figsize=(7, 4.5))
     ax.axhline(0.0, color="0.6", lw=1, ls="--", label="straight line")
     for key, colour in (("before", BEFORE), ("after", AFTER)):
         walk = data[key]

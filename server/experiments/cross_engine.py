@@ -18,7 +18,7 @@ from typing import Callable
 from server.backends.simulation import ENGINES
 from server.experiments.runner import ExperimentResult, run_experiment
 from server.palette import PALETTE
-from server.plotting import plt, save_figure
+from server.plotting import save_figure, subplots
 
 #: What the paper measured per condition (amosii.md §9; paper Fig. 4, 10, 12, 13).
 PAPER: dict[str, dict[str, str]] = {
@@ -80,7 +80,7 @@ def plot_engines(results: dict[str, ExperimentResult], path: Path) -> None:
     labels = list(first.summary)
     speeds = first.name == "gaits"
     width = 0.8 / len(results)
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = subplots(figsize=(7, 4))
     for k, (engine, result) in enumerate(results.items()):
         xs = [i + (k - (len(results) - 1) / 2) * width for i in range(len(labels))]
         for x, label in zip(xs, labels):

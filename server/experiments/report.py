@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 
 from server.palette import PALETTE
-from server.plotting import plt, save_figure
+from server.plotting import save_figure, subplots
 
 CSV_FIELDS = (
     "condition", "trial", "seed", "outcome", "arrived", "lateral_deviation_m", "distance_m",
@@ -46,7 +46,7 @@ def write_csv(result, path: Path) -> None:
 
 def plot_trajectories(result, path: Path) -> None:
     """Paths in the tape frame, one colour per condition (paper Fig. 10)."""
-    fig, ax = plt.subplots(figsize=(7, 5))
+    fig, ax = subplots(figsize=(7, 5))
     colours = PALETTE
     for i, label in enumerate(result.summary):
         for row in (r for r in result.trials if r["condition"] == label):
@@ -68,7 +68,7 @@ def plot_trajectories(result, path: Path) -> None:
 
 def plot_deviation_bars(result, path: Path) -> None:
     """Mean |lateral deviation| per condition with every trial as a dot (paper Fig. 12, 13)."""
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = subplots(figsize=(6, 4))
     labels = list(result.summary)
     for i, label in enumerate(labels):
         s = result.summary[label]
@@ -88,7 +88,7 @@ def plot_deviation_bars(result, path: Path) -> None:
 
 def plot_speeds(result, path: Path) -> None:
     """Mean walking speed per condition with the spread over trials (paper Fig. 4)."""
-    fig, ax = plt.subplots(figsize=(6, 4))
+    fig, ax = subplots(figsize=(6, 4))
     labels = list(result.summary)
     means = [100 * result.summary[label]["speed_mean_m_s"] for label in labels]
     sds = [100 * (result.summary[label]["speed_std_m_s"] or 0.0) for label in labels]

@@ -24,7 +24,7 @@ from server.backends.physical_spec import AMOSII
 from server.backends.simulation import ENGINES, engine_class
 from server.experiments.pool import TrialRunner
 from server.experiments.runner import conditions_for, summarize
-from server.plotting import plt, save_figure
+from server.plotting import save_figure, subplots
 
 #: Plausible range of each unmeasured parameter (physics.md §5; the original simulator's
 #: 19.6 N·m down to a hobby servo's 2.4 N·m stall torque).
@@ -205,7 +205,7 @@ def _figure(result: dict, path: Path) -> None:
     """Left: each one-at-a-time point, claim held or not; right: fraction of the hypercube."""
     oat = [p for p in result["points"] if p["kind"] != "hypercube"]
     claims = list(CLAIMS)
-    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.8), gridspec_kw={"width_ratios": [3, 1]})
+    fig, (ax, bx) = subplots(1, 2, figsize=(12, 4.8), gridspec_kw={"width_ratios": [3, 1]})
     grid = np.array([[p["claims"][c] for p in oat] for c in claims], dtype=float)
     ax.imshow(grid, cmap="RdYlGn", vmin=0, vmax=1, aspect="auto")
     ax.set_yticks(range(len(claims)), claims)
