@@ -309,8 +309,9 @@ def _serve(settings: Settings, conn: Connection, log_level: int) -> None:
     sys.setswitchinterval(SWITCH_INTERVAL_S)
     _set_process_name(PROCESS_NAME)
     # Every thread of this process is on the control path: the pipe threads share the loop's
-    # interpreter, and one of them descheduled while it holds the GIL delays the loop. They
-    # inherit this priority; the loop thread sets its own (server.session._set_priority).
+    # interpreter, and one of them waiting for a core while the GIL is its turn delays the
+    # loop. They inherit this priority, and while the loop is paced they run real-time just
+    # below it (server.session._set_priority).
     try:
         os.setpriority(os.PRIO_PROCESS, 0, PACED_NICE)
     except (AttributeError, OSError) as e:
@@ -326,6 +327,8 @@ def _serve(settings: Settings, conn: Connection, log_level: int) -> None:
     conn.send(("ready", {"robot_name": session.robot_name, "sim_config": session.sim_config(),
                          "latest": session.latest, "status": pipe.status()}))
     pipe.sender.start()
+    session.add_companion_thread(threading.get_native_id())  # this thread reads the commands
+    session.add_companion_thread(pipe.sender.native_id)
     try:
         pipe.read_commands()
     finally:

@@ -233,6 +233,7 @@ class RobotSession:
         self._wake = threading.Event()
         """Set by a new command (and by stop): a waiting loop applies it at once."""
         self._thread: threading.Thread | None = None
+        self._companions: list[int] = []
         self.running = False
         self.estop = False
         self.link_lost = False
@@ -257,6 +258,12 @@ class RobotSession:
             self._thread.join(timeout_s)
         self._fail_pending(CommandError("the server is shutting down"))
         self.robot.close()
+
+    def add_companion_thread(self, native_id: int) -> None:
+        """Thread ``native_id`` runs Python in the loop's interpreter (the robot process's
+        pipe threads): it is scheduled with the loop (:func:`_set_priority`). Before
+        :meth:`start_loop`."""
+        self._companions.append(native_id)
 
     def add_tap(self, tap: Callable[[Snapshot], None]) -> None:
         """Call ``tap(snapshot)`` in the loop thread after every update; it must not block."""
@@ -592,11 +599,11 @@ class RobotSession:
         idle_s = 1.0 / self.settings.telemetry_hz
         scheduled = time.monotonic()
         paced_hz = self.stats.target_hz
-        _set_priority(paced_hz is not None)
+        _set_priority(paced_hz is not None, self._companions)
         while not self._stop.is_set():
             if self.stats.target_hz != paced_hz:  # the speed changed: a new schedule from now
                 paced_hz, scheduled = self.stats.target_hz, time.monotonic()
-                _set_priority(paced_hz is not None)
+                _set_priority(paced_hz is not None, self._companions)
             period = None if paced_hz is None else 1.0 / paced_hz
             start = time.monotonic()
             self.stats.record(start, None if period is None else scheduled, period)
@@ -643,21 +650,25 @@ PACED_NICE = -10
 PACED_RT_PRIORITY = 10
 
 
-def _set_priority(paced: bool) -> None:
+def _set_priority(paced: bool, companions: list[int]) -> None:
     """A paced loop runs real-time (SCHED_FIFO, as ros2_control's control thread does) or,
     without the privilege, at a raised nice value, so it keeps its rate on a busy machine;
     it sleeps between updates, so it takes a core only for an update's length. Unpaced
     (speed max) it has no rate to keep and runs at normal priority: raised, it would take a
     core from the web side and everyone else for as long as it runs (Linux; elsewhere the
-    loop runs at normal priority)."""
-    try:
-        if paced:
-            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(PACED_RT_PRIORITY))  # 0: this thread
-            return
-        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
-    except (AttributeError, OSError) as e:
-        if paced:
-            log.info("control loop not real-time (%s): raised nice value instead", e)
+    loop runs at normal priority).
+
+    The ``companions`` (threads sharing the loop's interpreter) follow it, real-time one
+    level below it while it is paced: the loop cannot run without the GIL, and when it hands
+    the GIL to a companion, CPython waits until that thread has taken it, so a companion left
+    queued behind other processes stops the loop as long (docs/api.md, "Control server API")."""
+    for tid, rt_priority in ((0, PACED_RT_PRIORITY), *((c, PACED_RT_PRIORITY - 1) for c in companions)):
+        try:
+            policy, priority = (os.SCHED_FIFO, rt_priority) if paced else (os.SCHED_OTHER, 0)
+            os.sched_setscheduler(tid, policy, os.sched_param(priority))  # 0: this thread
+        except (AttributeError, OSError) as e:
+            if paced and tid == 0:
+                log.info("control loop not real-time (%s): raised nice value instead", e)
     try:
         os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), PACED_NICE if paced else 0)
     except (AttributeError, OSError) as e:

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import os
 import signal
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -51,6 +53,39 @@ def robot_processes(server_pid: int) -> list[int]:
         except (OSError, ValueError):
             continue
     return found
+
+
+def real_time_allowed() -> bool:
+    probe = "import os; os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))"
+    return subprocess.run([sys.executable, "-c", probe], capture_output=True).returncode == 0
+
+
+def python_threads(pid: int) -> list[tuple[int, int]]:
+    """(policy, real-time priority) of the robot process's Python threads: those named as the
+    process (threads take their creator's name; numpy's BLAS thread predates the name)."""
+    found = []
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            if (task / "comm").read_text().strip() == PROCESS_NAME:
+                fields = (task / "stat").read_text().rsplit(")", 1)[1].split()
+                found.append((int(fields[38]), int(fields[37])))
+        except (OSError, ValueError):
+            continue
+    return sorted(found)
+
+
+@pytest.mark.skipif(not real_time_allowed(), reason="real-time scheduling needs root or CAP_SYS_NICE")
+def test_the_robot_process_threads_run_real_time_below_the_paced_loop(tmp_path):
+    # The loop waits for any of them when it hands it the GIL (docs/api.md, "Control server API").
+    fifo, other = os.SCHED_FIFO, os.SCHED_OTHER
+    paced = [(fifo, 9), (fifo, 9), (fifo, 10)]  # the command reader, the frame sender, the loop
+    with LiveServer(tmp_path) as server, server.client() as api:
+        (robot,) = robot_processes(server.process.pid)
+        assert wait_for(lambda: python_threads(robot), lambda t: t == paced, 10) == paced
+        api.put("/api/speed", json={"speed": None}).raise_for_status()  # unpaced: nothing is real-time
+        assert wait_for(lambda: python_threads(robot), lambda t: t == [(other, 0)] * 3, 10) == [(other, 0)] * 3
+        api.put("/api/speed", json={"speed": 1}).raise_for_status()
+        assert wait_for(lambda: python_threads(robot), lambda t: t == paced, 10) == paced
 
 
 def test_a_dead_robot_process_is_reported_and_commands_are_refused(tmp_path):
