@@ -4,6 +4,8 @@ while the live robot walks on untouched."""
 
 from __future__ import annotations
 
+import re
+
 import httpx
 import pytest
 from conftest import open_dashboard, screenshots  # the browser fixture is there too
@@ -59,7 +61,9 @@ def test_a_recording_replays_through_the_live_panels(browser, recorded):
     path_end = page.evaluate("window.dashboard.history.path.at(-1)")
     assert path_end == [expected[-1]["pose"]["x"], expected[-1]["pose"]["y"]]
     expect(page.locator('#legs-svg [data-leg="LM"]')).to_have_attribute("data-damage", "ctr_locked")
-    expect(page.locator("#replay-pos")).to_contain_text(f"update {expected[-1]['step']}")
+    # In the live header's words (docs/api.md, "Control server API").
+    expect(page.locator("#replay-pos")).to_have_text(
+        re.compile(rf"robot time \d+\.\d s · update {expected[-1]['step']} · row {row + 1} of {rec['rows']}"))
 
     # The live robot is untouched: its frames keep coming (the top bar shows them) while
     # the panels hold the replayed row.

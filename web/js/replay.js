@@ -131,7 +131,7 @@ export class Replay {
     this.app.renderFrame();
     this.showIn3d();
     this.scrub.value = String(i);
-    $("replay-pos").textContent = `t ${frame.t.toFixed(1)} s · update ${frame.step} · row ${i + 1} of ${this.rows}`;
+    $("replay-pos").textContent = `robot time ${frame.t.toFixed(1)} s · update ${frame.step} · row ${i + 1} of ${this.rows}`;
     const next = Math.floor(i / PAGE_ROWS) + 1;
     if (i % PAGE_ROWS > PAGE_ROWS - CONTEXT_ROWS / 2 && next * PAGE_ROWS < this.rows) this.page(next);  // read ahead
   }
