@@ -234,6 +234,7 @@ class RobotSession:
         """Set by a new command (and by stop): a waiting loop applies it at once."""
         self._thread: threading.Thread | None = None
         self._companions: list[int] = []
+        self._resets = 0
         self.running = False
         self.estop = False
         self.link_lost = False
@@ -444,6 +445,7 @@ class RobotSession:
         The controller is warmed up offline first (server.warmup, amosii.md §10), so the
         robot starts walking with every leg in a consistent phase; ``step`` counts from 0
         again at the end of the warm-up."""
+        self._resets += 1  # the loop starts its schedule again after it (_run)
         status = self.ctrl.cpg_status()
         # reset() goes back to the constructor's network and periods; keep the user's.
         self.ctrl.reset()
@@ -607,6 +609,7 @@ class RobotSession:
             period = None if paced_hz is None else 1.0 / paced_hz
             start = time.monotonic()
             self.stats.record(start, None if period is None else scheduled, period)
+            resets = self._resets
             try:
                 self._update()
             except Exception:  # noqa: BLE001 - log, count (loop.errors), keep the state, go on
@@ -634,6 +637,11 @@ class RobotSession:
                 if self.stats.target_hz != paced_hz:
                     break  # a new speed: re-pace now
                 now = time.monotonic()
+            if self._resets != resets:
+                # A reset (warm-up and all, longer than a period) starts the walk again and
+                # robot time from 0 (docs/api.md, "Control server API"): the schedule goes on
+                # from its end, with no updates to catch up and no overrun.
+                scheduled = max(scheduled, time.monotonic())
 
     def _wait(self, timeout_s: float) -> bool:
         """Sleep until ``timeout_s`` passed or a command arrived; True when stopping."""
