@@ -20,6 +20,7 @@ import time
 from contextlib import ExitStack
 from pathlib import Path
 
+from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
@@ -33,8 +34,11 @@ CONDITIONS = (("no page", False, 0), ("dashboard + 3D view", True, 0), ("dashboa
 def readers(url: str, n: int, stop: threading.Event) -> list[threading.Thread]:
     def read() -> None:
         with connect(url, open_timeout=10) as ws:
-            while not stop.is_set():
-                ws.recv(timeout=5)
+            try:
+                while not stop.is_set():
+                    ws.recv(timeout=5)
+            except ConnectionClosed:
+                pass  # the server went first at the end of a condition
 
     threads = [threading.Thread(target=read, daemon=True) for _ in range(n)]
     for t in threads:
