@@ -91,38 +91,48 @@ class RotorArmatureRobot(sim_pybullet.PyBulletRobot):
         self._rotor_ids = [names[f"rotor_{n}"] for n in MOTOR_NAMES]
         self._foot_rotor_ids = [names[f"rotor_foot_joint_{leg}"] for leg in LEGS]
 
+    def _build_rotor(self, k: int) -> None:
+        """Servo k's armature as a geared rotor on the parent, its back-EMF on the rotor."""
+        c, r, n = self._client, self._robot, GEAR_RATIO
+        joint, rotor = self._joint_ids[k], self._rotor_ids[k]
+        pybullet.setJointMotorControl2(r, rotor, pybullet.VELOCITY_CONTROL, targetVelocity=0.0, force=0.0,
+                                       physicsClientId=c)
+        axis = pybullet.getJointInfo(r, joint, physicsClientId=c)[13]
+        inertia = [self._servo["armature"][k] / n**2 / 2] * 3
+        inertia[int(np.argmax(np.abs(axis)))] *= 2
+        pybullet.changeDynamics(r, joint, linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
+        # Separate calls: with maxJointVelocity in the same call PyBullet drops the others.
+        pybullet.changeDynamics(r, rotor, localInertiaDiagonal=inertia, linearDamping=0.0, angularDamping=0.0,
+                                physicsClientId=c)
+        pybullet.changeDynamics(r, rotor, maxJointVelocity=10 * n * self.physics.servo.no_load_speed_rad_s,
+                                physicsClientId=c)
+        self._set_back_emf(k, True)
+        self._gear(rotor, joint, axis)
+
+    def _set_back_emf(self, k: int, on: bool) -> None:
+        # b / N² on the rotor turning N times as fast: b on the joint.
+        damping = self._servo["damping"][k] / GEAR_RATIO**2 if on else 0.0
+        pybullet.changeDynamics(self._robot, self._rotor_ids[k], jointDamping=damping, physicsClientId=self._client)
+
+    def _gear(self, rotor: int, joint: int, axis) -> None:
+        """The rotor turns GEAR_RATIO times as far as the joint (rad, or rad per m of a slide)."""
+        c = self._client
+        gear = pybullet.createConstraint(self._robot, rotor, self._robot, joint, pybullet.JOINT_GEAR, axis, [0, 0, 0],
+                                         [0, 0, 0], physicsClientId=c)
+        pybullet.changeConstraint(gear, gearRatio=-GEAR_RATIO, maxForce=1e9, erp=0.2, physicsClientId=c)
+
     def _build_actuators(self) -> None:
         super()._build_actuators()
-        c, r, n = self._client, self._robot, GEAR_RATIO
-        rotors = self._rotor_ids + self._foot_rotor_ids
-        pybullet.setJointMotorControlArray(r, rotors, pybullet.VELOCITY_CONTROL, targetVelocities=[0.0] * len(rotors),
-                                           forces=[0.0] * len(rotors), physicsClientId=c)
-        for k, (joint, rotor) in enumerate(zip(self._joint_ids, self._rotor_ids)):
-            info = pybullet.getJointInfo(r, joint, physicsClientId=c)
-            axis = int(np.argmax(np.abs(info[13])))
-            rotor_inertia = [self._servo["armature"][k] / n**2 / 2] * 3
-            rotor_inertia[axis] *= 2
-            urdf_inertia = pybullet.getDynamicsInfo(r, joint, physicsClientId=c)[2]
-            added = [0.0] * 3
-            added[sim_pybullet._AXIS_BY_PREFIX[MOTOR_NAMES[k][0]]] = self._servo["armature"][k]
-            pybullet.changeDynamics(r, joint, localInertiaDiagonal=np.subtract(urdf_inertia, added).tolist(),
-                                    jointDamping=0.0, physicsClientId=c)
-            # Separate calls: with maxJointVelocity in the same call PyBullet drops the others.
-            pybullet.changeDynamics(r, rotor, localInertiaDiagonal=rotor_inertia, linearDamping=0.0, angularDamping=0.0,
-                                    jointDamping=self._servo["damping"][k] / n**2, physicsClientId=c)
-            pybullet.changeDynamics(r, rotor, maxJointVelocity=10 * n * self.physics.servo.no_load_speed_rad_s,
-                                    physicsClientId=c)
-            gear = pybullet.createConstraint(r, rotor, r, joint, pybullet.JOINT_GEAR, info[13], [0, 0, 0], [0, 0, 0],
-                                             physicsClientId=c)
-            pybullet.changeConstraint(gear, gearRatio=-n, maxForce=1e9, erp=0.2, physicsClientId=c)
+        c, r = self._client, self._robot
+        pybullet.setJointMotorControlArray(r, self._foot_rotor_ids, pybullet.VELOCITY_CONTROL,
+                                           targetVelocities=[0.0] * len(LEGS), forces=[0.0] * len(LEGS),
+                                           physicsClientId=c)
         if self.foot_armature_kg > 0:
-            inertia = self.foot_armature_kg / n**2  # n rad of rotor per metre of travel
+            inertia = self.foot_armature_kg / GEAR_RATIO**2
             for foot, rotor in zip(self._foot_joint_ids, self._foot_rotor_ids):
                 pybullet.changeDynamics(r, rotor, localInertiaDiagonal=[inertia, inertia / 2, inertia / 2],
                                         linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
-                gear = pybullet.createConstraint(r, rotor, r, foot, pybullet.JOINT_GEAR, [1, 0, 0], [0, 0, 0], [0, 0, 0],
-                                                 physicsClientId=c)
-                pybullet.changeConstraint(gear, gearRatio=-n, maxForce=1e9, erp=0.2, physicsClientId=c)
+                self._gear(rotor, foot, [1, 0, 0])
 
     def _restart(self) -> None:
         super()._restart()
@@ -130,15 +140,6 @@ class RotorArmatureRobot(sim_pybullet.PyBulletRobot):
         for joint, rotor in zip(self._joint_ids + self._foot_joint_ids, self._rotor_ids + self._foot_rotor_ids):
             pybullet.resetJointState(r, rotor, GEAR_RATIO * pybullet.getJointState(r, joint, physicsClientId=c)[0],
                                      physicsClientId=c)
-
-    def _step(self, commands: np.ndarray) -> None:
-        powered = self._servos.update(commands)[1]
-        for k in np.flatnonzero(~powered != self._unpowered):
-            # The back-EMF lives on the rotor; the joint has none for the base class to switch.
-            damping = self._servo["damping"][k] / GEAR_RATIO**2 if powered[k] else 0.0
-            pybullet.changeDynamics(self._robot, self._rotor_ids[k], jointDamping=damping, physicsClientId=self._client)
-        self._unpowered = ~powered
-        super()._step(commands)
 
 
 def main() -> None:

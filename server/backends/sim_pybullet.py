@@ -152,11 +152,8 @@ class PyBulletRobot(SimulatedRobot):
             r, every, pybullet.VELOCITY_CONTROL, targetVelocities=[0.0] * len(every), forces=[0.0] * len(every),
             physicsClientId=c,
         )
-        for k, (j, name) in enumerate(zip(self._joint_ids, MOTOR_NAMES)):
-            inertia = list(pybullet.getDynamicsInfo(r, j, physicsClientId=c)[2])
-            inertia[_AXIS_BY_PREFIX[name[0]]] += self._servo["armature"][k]
-            pybullet.changeDynamics(r, j, localInertiaDiagonal=inertia, jointDamping=self._servo["damping"][k],
-                                    linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
+        for k in range(N_MOTORS):
+            self._build_rotor(k)
         foot = self.physics.foot
         for j in self._foot_joint_ids:
             pybullet.changeDynamics(r, j, jointDamping=0.0, linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
@@ -168,6 +165,20 @@ class PyBulletRobot(SimulatedRobot):
         )
         pybullet.changeDynamics(r, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
         self._unpowered = np.zeros(N_MOTORS, dtype=bool)
+
+    def _build_rotor(self, k: int) -> None:
+        """Servo k's rotor, its armature (reflected inertia) and back-EMF damping: here extra
+        inertia of the child link about the joint axis and the joint's damping (module doc)."""
+        c, r, j = self._client, self._robot, self._joint_ids[k]
+        inertia = list(pybullet.getDynamicsInfo(r, j, physicsClientId=c)[2])
+        inertia[_AXIS_BY_PREFIX[MOTOR_NAMES[k][0]]] += self._servo["armature"][k]
+        pybullet.changeDynamics(r, j, localInertiaDiagonal=inertia, jointDamping=self._servo["damping"][k],
+                                linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
+
+    def _set_back_emf(self, k: int, on: bool) -> None:
+        """Servo k's back-EMF braking on (powered) or off (limp)."""
+        pybullet.changeDynamics(self._robot, self._joint_ids[k], jointDamping=self._servo["damping"][k] if on else 0.0,
+                                physicsClientId=self._client)
 
     def _place_on_ground(self) -> None:
         c = self._client
@@ -185,8 +196,7 @@ class PyBulletRobot(SimulatedRobot):
         if not np.array_equal(~powered, self._unpowered):
             # An unpowered servo is limp: no drive and, with the motor open, no back-EMF braking.
             for k in np.flatnonzero(~powered != self._unpowered):
-                damping = 0.0 if not powered[k] else self._servo["damping"][k]
-                pybullet.changeDynamics(r, self._joint_ids[k], jointDamping=damping, physicsClientId=c)
+                self._set_back_emf(k, bool(powered[k]))
             self._unpowered = ~powered
         pybullet.setJointMotorControlArray(
             r, self._joint_ids, pybullet.PD_CONTROL, targetPositions=targets.tolist(),
