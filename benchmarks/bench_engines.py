@@ -25,18 +25,34 @@ from server.backends.simulation import ENGINES, open_sim_robot
 
 
 def bare_stepper(robot, iterations: int):
-    """A function stepping ``robot``'s physics n times with nothing else, its solver set to
-    ``iterations`` (engine specific; the robot's own setting is restored by its reset)."""
+    """A function stepping ``robot``'s physics n times with nothing else, its solver at
+    ``iterations`` meanwhile (engine specific), the robot's own setting again after."""
     if robot.engine == "pybullet":
         import pybullet
 
         client = robot.physics_client
-        pybullet.setPhysicsEngineParameter(numSolverIterations=iterations, physicsClientId=client)
-        return lambda n: [pybullet.stepSimulation(physicsClientId=client) for _ in range(n)]
-    import mujoco
 
-    robot.model.opt.iterations = iterations
-    return lambda n: mujoco.mj_step(robot.model, robot.data, nstep=n)
+        def iterate(k: int) -> None:
+            pybullet.setPhysicsEngineParameter(numSolverIterations=k, physicsClientId=client)
+
+        def step(n: int) -> None:
+            for _ in range(n):
+                pybullet.stepSimulation(physicsClientId=client)
+    else:
+        import mujoco
+
+        def iterate(k: int) -> None:
+            robot.model.opt.iterations = k
+
+        def step(n: int) -> None:
+            mujoco.mj_step(robot.model, robot.data, nstep=n)
+
+    def bare(n: int) -> None:
+        iterate(iterations)
+        step(n)
+        iterate(robot.solver_iterations)
+
+    return bare
 
 
 def main() -> None:
